@@ -1,0 +1,1 @@
+"""HydM application layer: REST API (FastAPI), browser viewer (viser) and CLI over ``hydm_core``."""

@@ -1,0 +1,29 @@
+"""HydM kinematics core: pure numpy, no web imports.
+
+Frames, units and conventions: ``docs/conventions.md``. The core works in
+radians and millimetres; poses are ``T_world_tool`` (..., 4, 4) homogeneous
+transforms, joints (..., 6).
+"""
+
+from ._errors import HydmError as HydmError
+from ._errors import InvalidInputError as InvalidInputError
+from ._errors import NotARotationError as NotARotationError
+from ._errors import RobotFileError as RobotFileError
+from ._ik import BRANCH_LABELS as BRANCH_LABELS
+from ._ik import STATUS_CODES as STATUS_CODES
+from ._ik import IKResult as IKResult
+from ._ik import IKStatus as IKStatus
+from ._robot import LinkLengths as LinkLengths
+from ._robot import Robot as Robot
+from ._rotations import ROTATION_TOLERANCE as ROTATION_TOLERANCE
+from ._rotations import QUATERNION_NORM_TOLERANCE as QUATERNION_NORM_TOLERANCE
+from ._rotations import check_rotation as check_rotation
+from ._rotations import euler_zyz_to_matrix as euler_zyz_to_matrix
+from ._rotations import invert_transform as invert_transform
+from ._rotations import make_transform as make_transform
+from ._rotations import matrix_to_euler_zyz as matrix_to_euler_zyz
+from ._rotations import matrix_to_quaternion_wxyz as matrix_to_quaternion_wxyz
+from ._rotations import quaternion_wxyz_to_matrix as quaternion_wxyz_to_matrix
+from ._rotations import rotation_angle_between as rotation_angle_between
+
+__version__ = "0.1.0"

@@ -1,0 +1,39 @@
+"""The core's error classes: one base, specific subclasses, all ``ValueError``s.
+
+Every message names the offending value and, where there is one, the valid range,
+so that the web layer can pass it to a client unchanged.
+"""
+
+from __future__ import annotations
+
+
+class HydmError(Exception):
+    """Base class of every error raised by :mod:`hydm_core`."""
+
+
+class InvalidInputError(HydmError, ValueError):
+    """An argument has the wrong shape, a non-finite value, or is out of its domain."""
+
+
+class NotARotationError(InvalidInputError):
+    """A 3x3 matrix (or a quaternion) is not a proper rotation within tolerance.
+
+    Attributes:
+        deviation: how far off the input is (max |R^T R - I|, or | |q| - 1 |) [-].
+    """
+
+    def __init__(self, message: str, deviation: float) -> None:
+        super().__init__(message)
+        self.deviation = deviation
+
+
+class RobotFileError(HydmError, ValueError):
+    """A robot description (file or parameters) is invalid.
+
+    Attributes:
+        key: the offending key, dotted for nested tables (``"tool.position_mm"``).
+    """
+
+    def __init__(self, key: str, message: str) -> None:
+        super().__init__(f"{key}: {message}")
+        self.key = key
