@@ -13,6 +13,8 @@ from ._ik import BRANCH_LABELS as BRANCH_LABELS
 from ._ik import STATUS_CODES as STATUS_CODES
 from ._ik import IKResult as IKResult
 from ._ik import IKStatus as IKStatus
+from ._jacobian import NEAR_SINGULAR_SIGMA as NEAR_SINGULAR_SIGMA
+from ._jacobian import Manipulability as Manipulability
 from ._robot import LinkLengths as LinkLengths
 from ._robot import Robot as Robot
 from ._rotations import ROTATION_TOLERANCE as ROTATION_TOLERANCE
@@ -25,5 +27,7 @@ from ._rotations import matrix_to_euler_zyz as matrix_to_euler_zyz
 from ._rotations import matrix_to_quaternion_wxyz as matrix_to_quaternion_wxyz
 from ._rotations import quaternion_wxyz_to_matrix as quaternion_wxyz_to_matrix
 from ._rotations import rotation_angle_between as rotation_angle_between
+from ._verify import VerificationReport as VerificationReport
+from ._verify import verify as verify
 
 __version__ = "0.1.0"

@@ -218,6 +218,12 @@ class Robot:
 
         return geometric_jacobian(self, q)
 
+    def manipulability(self, q: ArrayLike):  # noqa: ANN201
+        """Singularity measures at joints [rad] (..., 6): see :class:`Manipulability`."""
+        from ._jacobian import manipulability
+
+        return manipulability(self, q)
+
     def within_limits(self, q: ArrayLike) -> NDArray[np.bool_]:
         """Whether joints [rad] (..., 6) lie inside the open limit intervals, -> (...)."""
         return np.all(self.limit_excess(q) == 0.0, axis=-1)

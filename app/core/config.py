@@ -1,0 +1,61 @@
+"""Service settings, read from ``HYDM_*`` environment variables (pydantic-settings).
+
+One immutable :class:`Settings` value is built at start-up and passed down;
+nothing reads the environment after that.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+from pydantic import Field, SecretStr, field_validator
+from pydantic_settings import BaseSettings, NoDecode, SettingsConfigDict
+
+
+class Settings(BaseSettings):
+    """Every knob of the service. Environment: ``HYDM_<FIELD NAME>`` (case-insensitive)."""
+
+    model_config = SettingsConfigDict(env_prefix="HYDM_", frozen=True, extra="ignore")
+
+    host: str = Field("127.0.0.1", description="API bind address. Default loopback only.")
+    port: int = Field(8000, ge=0, le=65535, description="API TCP port.")
+    viewer_host: str = Field("127.0.0.1", description="Viewer bind address. Default loopback only.")
+    viewer_port: int = Field(8080, ge=0, le=65535, description="Viewer TCP port.")
+    robot_file: Path | None = Field(None, description="Robot description TOML; default: the shipped illustrative file.")
+    data_dir: Path = Field(Path("data"), description="Directory of the SQLite store (poses and plans).")
+    max_batch: int = Field(10_000, ge=1, le=1_000_000, description="Largest batch accepted by /v1/*/batch [items].")
+    max_body_bytes: int = Field(8 * 1024 * 1024, ge=1024, description="Largest request body accepted [bytes].")
+    max_verify_samples: int = Field(200_000, ge=1, description="Largest /v1/verify sample count (about 1 s of CPU).")
+    cors_origins: Annotated[list[str], NoDecode] = Field(
+        default_factory=list, description="Allowed CORS origins, comma-separated or JSON list. Default: none."
+    )
+    log_level: str = Field("info", description="Log level: debug, info, warning, error.")
+    api_key: SecretStr | None = Field(None, description="When set, write endpoints require this key.")
+    api_key_required_for_all: bool = Field(False, description="When true and api_key is set, every endpoint needs it.")
+
+    @field_validator("cors_origins", mode="before")
+    @classmethod
+    def _split_origins(cls, value: object) -> object:
+        if isinstance(value, str):
+            text = value.strip()
+            if text.startswith("["):
+                import json
+
+                return json.loads(text)
+            return [part.strip() for part in text.split(",") if part.strip()]
+        return value
+
+    @field_validator("log_level")
+    @classmethod
+    def _check_level(cls, value: str) -> str:
+        level = value.lower()
+        if level not in {"debug", "info", "warning", "error", "critical"}:
+            raise ValueError("log_level must be one of debug, info, warning, error, critical")
+        return level
+
+    def load_robot(self):  # noqa: ANN201 - returns hydm_core.Robot
+        """The robot model these settings name (the default file when ``robot_file`` is unset)."""
+        from hydm_core import Robot
+
+        return Robot.default() if self.robot_file is None else Robot.from_file(self.robot_file)
