@@ -17,8 +17,8 @@ from ._jacobian import NEAR_SINGULAR_SIGMA as NEAR_SINGULAR_SIGMA
 from ._jacobian import Manipulability as Manipulability
 from ._robot import LinkLengths as LinkLengths
 from ._robot import Robot as Robot
-from ._rotations import ROTATION_TOLERANCE as ROTATION_TOLERANCE
 from ._rotations import QUATERNION_NORM_TOLERANCE as QUATERNION_NORM_TOLERANCE
+from ._rotations import ROTATION_TOLERANCE as ROTATION_TOLERANCE
 from ._rotations import check_rotation as check_rotation
 from ._rotations import euler_zyz_to_matrix as euler_zyz_to_matrix
 from ._rotations import invert_transform as invert_transform

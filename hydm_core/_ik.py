@@ -132,7 +132,9 @@ class IKResult:
         q = self.solutions
         lower, upper = self.limits_rad[:, 0], self.limits_rad[:, 1]
         tiny = np.finfo(np.float64).tiny
-        excess = np.where(q >= upper, np.maximum(q - upper, tiny), np.where(q <= lower, np.minimum(q - lower, -tiny), 0.0))
+        excess = np.where(
+            q >= upper, np.maximum(q - upper, tiny), np.where(q <= lower, np.minimum(q - lower, -tiny), 0.0)
+        )
         excess = np.where(np.asarray(self.continuous), 0.0, excess)
         return np.where(np.isnan(q), np.nan, excess)
 
@@ -160,10 +162,10 @@ class IKResult:
             lo, hi = np.degrees(self.limits_rad[j])
             value = float(np.degrees(self.solutions[index + (branch, j)]))
             side = f"above the upper limit {hi:g}" if excess[j] > 0 else f"below the lower limit {lo:g}"
-            parts.append(f"joint {j + 1} (theta{j + 1}) = {value:.2f} deg is {abs(np.degrees(excess[j])):.2f} deg {side} deg")
-        return (
-            f"reachable only outside the joint limits; nearest branch {BRANCH_LABELS[branch]}: " + "; ".join(parts)
-        )
+            parts.append(
+                f"joint {j + 1} (theta{j + 1}) = {value:.2f} deg is {abs(np.degrees(excess[j])):.2f} deg {side} deg"
+            )
+        return f"reachable only outside the joint limits; nearest branch {BRANCH_LABELS[branch]}: " + "; ".join(parts)
 
 
 def _wrap(angle: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -176,7 +178,9 @@ def validate_poses(T: ArrayLike, name: str = "T_world_tool") -> NDArray[np.float
     T = as_finite_array(T, name, (4, 4))
     bottom = np.abs(T[..., 3, :] - np.array([0.0, 0.0, 0.0, 1.0]))
     if np.any(bottom > _BOTTOM_ROW_TOLERANCE):
-        index = tuple(int(i) for i in np.argwhere(np.any(bottom > _BOTTOM_ROW_TOLERANCE, axis=-1))[0]) if T.ndim > 2 else ()
+        index = (
+            tuple(int(i) for i in np.argwhere(np.any(bottom > _BOTTOM_ROW_TOLERANCE, axis=-1))[0]) if T.ndim > 2 else ()
+        )
         where = f" at batch index {index}" if index else ""
         raise InvalidInputError(f"{name}{where}: bottom row must be [0, 0, 0, 1]")
     check_rotation(T[..., :3, :3], name=f"{name} rotation", tolerance=ROTATION_TOLERANCE)
@@ -329,7 +333,9 @@ def _solve_batch(robot: Robot, T: NDArray[np.float64], seed: NDArray[np.float64]
         & (orientation_error <= RESIDUAL_ORIENTATION_DEG)
     )
     solutions[~solvable] = np.nan
-    return _choose(robot, batch, solutions, solvable, position_error, orientation_error, reach_excess8, wrist_singular, seed_flat)
+    return _choose(
+        robot, batch, solutions, solvable, position_error, orientation_error, reach_excess8, wrist_singular, seed_flat
+    )
 
 
 def _choose(
@@ -365,7 +371,11 @@ def _choose(
     status = np.where(
         reachable,
         IKStatus.REACHABLE,
-        np.where(any_solvable, IKStatus.OUTSIDE_LIMITS, np.where(wrist_singular, IKStatus.WRIST_SINGULAR, IKStatus.OUT_OF_REACH)),
+        np.where(
+            any_solvable,
+            IKStatus.OUTSIDE_LIMITS,
+            np.where(wrist_singular, IKStatus.WRIST_SINGULAR, IKStatus.OUT_OF_REACH),
+        ),
     ).astype(np.int8)
     return IKResult(
         joints=joints.reshape(batch + (6,)),
@@ -389,4 +399,3 @@ def solve_one_reference(robot: Robot, T_world_tool: ArrayLike, seed: ArrayLike |
     T = validate_poses(T_world_tool)
     seed_arr = None if seed is None else as_finite_array(seed, "seed", (6,))
     return _solve_batch(robot, to_flange_in_base(robot, T), seed_arr)
-

@@ -117,7 +117,11 @@ def solve_one(robot: Robot, T: NDArray[np.float64], seed: NDArray[np.float64] | 
                 fx = a2 * c2 + a3 * c23 + a4 * c234 - d5 * s234 - d6 * c234 * s5
                 fz = a2 * s2 + a3 * s23 + a4 * s234 + d5 * c234 - d6 * s234 * s5 + d1
                 pos_err = math.hypot(fx - p1x, fz - pz)
-                ok = excess <= REACH_TOLERANCE_MM and pos_err <= RESIDUAL_POSITION_MM and ori_err <= RESIDUAL_ORIENTATION_DEG
+                ok = (
+                    excess <= REACH_TOLERANCE_MM
+                    and pos_err <= RESIDUAL_POSITION_MM
+                    and ori_err <= RESIDUAL_ORIENTATION_DEG
+                )
                 solutions.append([theta1, theta2, theta3, theta4, theta5, theta6] if ok else [_NAN] * 6)
                 solvable.append(ok)
                 pos_errors.append(pos_err)

@@ -192,7 +192,7 @@ class Robot:
 
         return joint_frames(self, q)
 
-    def ik(self, T_world_tool: ArrayLike, seed: ArrayLike | None = None):  # noqa: ANN201
+    def ik(self, T_world_tool: ArrayLike, seed: ArrayLike | None = None):
         """Inverse kinematics, every branch: (..., 4, 4) [mm] -> :class:`IKResult`.
 
         ``seed`` [rad], broadcastable to (..., 6): the chosen solution is the
@@ -218,7 +218,7 @@ class Robot:
 
         return geometric_jacobian(self, q)
 
-    def manipulability(self, q: ArrayLike):  # noqa: ANN201
+    def manipulability(self, q: ArrayLike):
         """Singularity measures at joints [rad] (..., 6): see :class:`Manipulability`."""
         from ._jacobian import manipulability
 
@@ -238,7 +238,9 @@ class Robot:
         q = np.asarray(q, dtype=np.float64)
         lower, upper = self.limits_rad[:, 0], self.limits_rad[:, 1]
         tiny = np.finfo(np.float64).tiny
-        excess = np.where(q >= upper, np.maximum(q - upper, tiny), np.where(q <= lower, np.minimum(q - lower, -tiny), 0.0))
+        excess = np.where(
+            q >= upper, np.maximum(q - upper, tiny), np.where(q <= lower, np.minimum(q - lower, -tiny), 0.0)
+        )
         excess = np.where(np.asarray(self.continuous), 0.0, excess)
         return np.where(np.isnan(q), np.nan, excess)
 
@@ -272,7 +274,11 @@ def _matrix(
     value = data[key]
 
     def numeric(v: Any) -> bool:
-        return isinstance(v, list) and all(numeric(x) for x in v) or (isinstance(v, (int, float)) and not isinstance(v, bool))
+        return (
+            (isinstance(v, list)
+            and all(numeric(x) for x in v))
+            or (isinstance(v, (int, float)) and not isinstance(v, bool))
+        )
 
     if not numeric(value):
         raise RobotFileError(prefix + key, f"expected numbers of shape {shape}")

@@ -158,10 +158,42 @@ def matrix_to_quaternion_wxyz(rotation: ArrayLike) -> NDArray[np.float64]:
     m00, m11, m22 = r[..., 0, 0], r[..., 1, 1], r[..., 2, 2]
     candidates = np.stack(
         [
-            np.stack([1 + m00 + m11 + m22, r[..., 2, 1] - r[..., 1, 2], r[..., 0, 2] - r[..., 2, 0], r[..., 1, 0] - r[..., 0, 1]], -1),
-            np.stack([r[..., 2, 1] - r[..., 1, 2], 1 + m00 - m11 - m22, r[..., 0, 1] + r[..., 1, 0], r[..., 0, 2] + r[..., 2, 0]], -1),
-            np.stack([r[..., 0, 2] - r[..., 2, 0], r[..., 0, 1] + r[..., 1, 0], 1 - m00 + m11 - m22, r[..., 1, 2] + r[..., 2, 1]], -1),
-            np.stack([r[..., 1, 0] - r[..., 0, 1], r[..., 0, 2] + r[..., 2, 0], r[..., 1, 2] + r[..., 2, 1], 1 - m00 - m11 + m22], -1),
+            np.stack(
+                [
+                    1 + m00 + m11 + m22,
+                    r[..., 2, 1] - r[..., 1, 2],
+                    r[..., 0, 2] - r[..., 2, 0],
+                    r[..., 1, 0] - r[..., 0, 1],
+                ],
+                -1,
+            ),
+            np.stack(
+                [
+                    r[..., 2, 1] - r[..., 1, 2],
+                    1 + m00 - m11 - m22,
+                    r[..., 0, 1] + r[..., 1, 0],
+                    r[..., 0, 2] + r[..., 2, 0],
+                ],
+                -1,
+            ),
+            np.stack(
+                [
+                    r[..., 0, 2] - r[..., 2, 0],
+                    r[..., 0, 1] + r[..., 1, 0],
+                    1 - m00 + m11 - m22,
+                    r[..., 1, 2] + r[..., 2, 1],
+                ],
+                -1,
+            ),
+            np.stack(
+                [
+                    r[..., 1, 0] - r[..., 0, 1],
+                    r[..., 0, 2] + r[..., 2, 0],
+                    r[..., 1, 2] + r[..., 2, 1],
+                    1 - m00 - m11 + m22,
+                ],
+                -1,
+            ),
         ],
         axis=-2,
     )  # (..., 4, 4): row k is 4 q_k q (in w, x, y, z order)
@@ -180,7 +212,9 @@ def rotation_deviation(rotation: ArrayLike) -> NDArray[np.float64]:
     return np.where(np.linalg.det(r) > 0, deviation, np.inf)
 
 
-def check_rotation(rotation: ArrayLike, name: str = "rotation", tolerance: float = ROTATION_TOLERANCE) -> NDArray[np.float64]:
+def check_rotation(
+    rotation: ArrayLike, name: str = "rotation", tolerance: float = ROTATION_TOLERANCE
+) -> NDArray[np.float64]:
     """Validate proper rotations ``(..., 3, 3)``: orthonormal within ``tolerance``, det +1.
 
     Returns the input as a float64 array.

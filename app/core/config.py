@@ -54,7 +54,7 @@ class Settings(BaseSettings):
             raise ValueError("log_level must be one of debug, info, warning, error, critical")
         return level
 
-    def load_robot(self):  # noqa: ANN201 - returns hydm_core.Robot
+    def load_robot(self):
         """The robot model these settings name (the default file when ``robot_file`` is unset)."""
         from hydm_core import Robot
 
