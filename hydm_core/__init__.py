@@ -27,6 +27,13 @@ from ._rotations import matrix_to_euler_zyz as matrix_to_euler_zyz
 from ._rotations import matrix_to_quaternion_wxyz as matrix_to_quaternion_wxyz
 from ._rotations import quaternion_wxyz_to_matrix as quaternion_wxyz_to_matrix
 from ._rotations import rotation_angle_between as rotation_angle_between
+from ._trajectory import PlanStep as PlanStep
+from ._trajectory import Segment as Segment
+from ._trajectory import Trajectory as Trajectory
+from ._trajectory import TrajectoryError as TrajectoryError
+from ._trajectory import TrajectoryOptions as TrajectoryOptions
+from ._trajectory import plan_trajectory as plan_trajectory
+from ._trajectory import slerp_quaternion_wxyz as slerp_quaternion_wxyz
 from ._verify import VerificationReport as VerificationReport
 from ._verify import verify as verify
 
