@@ -1,0 +1,223 @@
+"""GUI wiring: the panels, their callbacks, and pushing a :class:`ViewerState` into them.
+
+Panels, top to bottom: Status, Target, Joints, Solution (only when several
+within-limits solutions exist), Display, Presets. Issue 5 adds a "Poses & plans"
+panel (save/load poses and plans); it goes after Presets at ``PANEL_ORDER
+["poses_and_plans"]`` and drives the viewer through the same
+:class:`ViewerActions` (``apply_target``/``apply_joints``) plus ``controller.state``.
+
+No feedback loops: viser runs ``on_update`` callbacks synchronously for values set
+from Python, with ``event.client is None``. Every callback here acts only on
+browser-originated events (``event.client`` set), so pushing a state into the
+widgets never re-enters the logic. Callbacks read the handle's *current* value
+(viser updates it before queueing the callback), so out-of-order callbacks from
+viser's thread pool cannot leave a stale value behind.
+
+All widgets live on ``server.gui``: every browser tab shares one target (see
+``docs/viewer.md``).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import Protocol
+
+import viser
+
+from hydm_core import BRANCH_LABELS, Robot
+
+from .presets import Preset
+from .state import TARGET_FIELDS, Mode, ViewerState, target_box_mm
+
+PANEL_ORDER = {
+    "status": 0,
+    "target": 10,
+    "joints": 20,
+    "solution": 30,
+    "display": 40,
+    "presets": 50,
+    "poses_and_plans": 60,  # reserved for issue 5
+}
+TARGET_LABELS = {
+    "x_mm": "x [mm]",
+    "y_mm": "y [mm]",
+    "z_mm": "z [mm]",
+    "alpha_deg": "α [deg]",
+    "beta_deg": "β [deg]",
+    "gamma_deg": "γ [deg]",
+}
+MODE_OPTIONS = ("IK", "FK")
+POSITION_STEP_MM = 1.0
+ANGLE_STEP_DEG = 0.1
+NEAR_LIMIT_SIGN = "⚠"
+
+
+def joint_label(index: int, near: bool = False) -> str:
+    """Label of joint slider ``index`` (0..5), with the near-limit sign when ``near``."""
+    return f"θ{index + 1} [deg]" + (f" {NEAR_LIMIT_SIGN}" if near else "")
+
+
+class ViewerActions(Protocol):
+    """What the panels ask the viewer to do (implemented by ``ViewerController``)."""
+
+    def set_target_field(self, field: str, value: float) -> None: ...
+    def set_joint(self, index: int, value_deg: float) -> None: ...
+    def set_mode(self, mode: Mode) -> None: ...
+    def select_branch(self, branch: int) -> None: ...
+    def apply_preset(self, name: str) -> None: ...
+    def set_ghosts_visible(self, visible: bool) -> None: ...
+    def set_frames_visible(self, visible: bool) -> None: ...
+    def set_workspace_visible(self, visible: bool) -> None: ...
+
+
+def _from_browser(event: viser.GuiEvent) -> bool:
+    return event.client is not None
+
+
+class ViewerGui:
+    """Builds the panels on a shared ``server.gui`` and shows states in them."""
+
+    def __init__(
+        self, gui: viser.GuiApi, robot: Robot, presets: Sequence[Preset], actions: ViewerActions, state: ViewerState
+    ) -> None:
+        self.gui = gui
+        self.robot = robot
+        self.actions = actions
+        self.presets = {p.name: p for p in presets}
+        box = target_box_mm(robot)
+
+        with gui.add_folder("Status", order=PANEL_ORDER["status"]):
+            self.status = gui.add_markdown("", order=0)
+        with gui.add_folder("Target", order=PANEL_ORDER["target"]):
+            self.target_sliders: dict[str, viser.GuiSliderHandle[float]] = {}
+            ranges = {
+                "x_mm": box[0],
+                "y_mm": box[1],
+                "z_mm": box[2],
+                "alpha_deg": (-180.0, 180.0),
+                "beta_deg": (0.0, 180.0),
+                "gamma_deg": (-180.0, 180.0),
+            }
+            for order, field in enumerate(TARGET_FIELDS):
+                lo, hi = ranges[field]
+                step = POSITION_STEP_MM if field.endswith("_mm") else ANGLE_STEP_DEG
+                value = min(max(self._display(field, getattr(state.target, field)), lo), hi)
+                slider = gui.add_slider(
+                    TARGET_LABELS[field], min=lo, max=hi, step=step, initial_value=value, order=order
+                )
+                slider.on_update(self._target_callback(field))
+                self.target_sliders[field] = slider
+        with gui.add_folder("Joints", order=PANEL_ORDER["joints"]):
+            self.mode = gui.add_dropdown(
+                "Mode",
+                MODE_OPTIONS,
+                initial_value=state.mode.value,
+                hint="IK: the target drives the joints. FK: the joints drive the arm, the target follows the TCP.",
+                order=0,
+            )
+            self.mode.on_update(self._on_mode)
+            self.joint_sliders: list[viser.GuiSliderHandle[float]] = []
+            for j, readout in enumerate(state.readouts):
+                slider = gui.add_slider(
+                    joint_label(j),
+                    min=readout.lower_deg,
+                    max=readout.upper_deg,
+                    step=ANGLE_STEP_DEG,
+                    initial_value=min(max(round(readout.value_deg, 1), readout.lower_deg), readout.upper_deg),
+                    hint=f"limits {readout.lower_deg:g} .. {readout.upper_deg:g} deg"
+                    + (" (turns continuously)" if readout.continuous else ""),
+                    order=1 + j,
+                )
+                slider.on_update(self._joint_callback(j))
+                self.joint_sliders.append(slider)
+            self.readout = gui.add_markdown("", order=10)
+        with gui.add_folder("Solution", order=PANEL_ORDER["solution"], visible=False) as self.solution_folder:
+            self.solution = gui.add_dropdown("Solution", ("-",), hint="within-limits IK solutions of this target")
+            self.solution.on_update(self._on_solution)
+        with gui.add_folder("Display", order=PANEL_ORDER["display"]):
+            self.ghosts = gui.add_checkbox("Ghost branches", True, hint="other IK solutions; pink = outside limits")
+            self.frames = gui.add_checkbox("Joint frames", False)
+            self.workspace = gui.add_checkbox("Workspace cloud", False, hint="TCP positions sampled inside the limits")
+            self.ghosts.on_update(lambda ev: _from_browser(ev) and actions.set_ghosts_visible(ev.target.value))
+            self.frames.on_update(lambda ev: _from_browser(ev) and actions.set_frames_visible(ev.target.value))
+            self.workspace.on_update(lambda ev: _from_browser(ev) and actions.set_workspace_visible(ev.target.value))
+        with gui.add_folder("Presets", order=PANEL_ORDER["presets"]):
+            names = tuple(self.presets) or ("-",)
+            self.preset = gui.add_dropdown("Preset", names, initial_value=names[0])
+            self.preset_go = gui.add_button("Go to preset")
+            self.preset_go.on_click(lambda ev: _from_browser(ev) and actions.apply_preset(self.preset.value))
+        self.show(state)
+
+    # ----------------------------------------------------------- callbacks
+    def _target_callback(self, field: str):
+        def callback(event: viser.GuiEvent) -> None:
+            if _from_browser(event):
+                self.actions.set_target_field(field, float(event.target.value))
+
+        return callback
+
+    def _joint_callback(self, index: int):
+        def callback(event: viser.GuiEvent) -> None:
+            if _from_browser(event):
+                self.actions.set_joint(index, float(event.target.value))
+
+        return callback
+
+    def _on_mode(self, event: viser.GuiEvent) -> None:
+        if _from_browser(event):
+            self.actions.set_mode(Mode(event.target.value))
+
+    def _on_solution(self, event: viser.GuiEvent) -> None:
+        if _from_browser(event) and event.target.value in BRANCH_LABELS:
+            self.actions.select_branch(BRANCH_LABELS.index(event.target.value))
+
+    # ------------------------------------------------------------- showing
+    @staticmethod
+    def _display(field: str, value: float) -> float:
+        return round(value, 0 if field.endswith("_mm") else 1)
+
+    def show(self, state: ViewerState) -> None:
+        """Push ``state`` into every widget (Python-side sets; callbacks ignore them)."""
+        for field, slider in self.target_sliders.items():
+            slider.value = self._display(field, getattr(state.target, field))
+        ik = state.mode is Mode.IK
+        self.mode.value = state.mode.value
+        for slider, readout in zip(self.joint_sliders, state.readouts, strict=True):
+            slider.value = round(readout.value_deg, 1)
+            slider.disabled = ik
+            slider.label = joint_label(readout.index, readout.near_limit)
+        several = len(state.candidates) > 1
+        if several:
+            self.solution.options = tuple(BRANCH_LABELS[b] for b in state.candidates)
+            if state.branch in state.candidates:
+                self.solution.value = BRANCH_LABELS[state.branch]
+        self.solution_folder.visible = several
+        self.status.content = status_markdown(state)
+        self.readout.content = joints_markdown(state)
+
+
+def status_markdown(state: ViewerState) -> str:
+    """The Status panel's text."""
+    if state.target_reachable:
+        head = "**✅ Reachable**" if state.mode is Mode.IK else "**FK mode**"
+    elif state.mode is Mode.IK:
+        head = "**❌ Unreachable**"
+    else:
+        head = "**FK mode: outside the limits**"
+    return f"{head} ({state.status_code})\n\n{state.status_text}\n\nBranch drawn: `{state.branch_label}`"
+
+
+def joints_markdown(state: ViewerState) -> str:
+    """The live joint table under the Joints sliders: value, limits, margin, near-limit sign."""
+    rows = ["| joint | angle | limits | margin |", "|---|---|---|---|"]
+    for r in state.readouts:
+        limits = f"{r.lower_deg:g} … {r.upper_deg:g}" + (" (cont.)" if r.continuous else "")
+        if math.isinf(r.margin_deg):
+            margin = "—"
+        elif r.near_limit:
+            margin = f"**{NEAR_LIMIT_SIGN} {r.margin_deg:.1f}° to {r.near_side}**"
+        else:
+            margin = f"{r.margin_deg:.1f}°"
+        rows.append(f"| {r.name} | {r.value_deg:.1f}° | {limits} | {margin} |")
+    return "\n".join(rows)

@@ -1,0 +1,106 @@
+"""Start the viewer: ``hydm viewer`` (blocking) or :func:`start_viewer` (in-process, for tests and ``hydm serve``)."""
+
+from __future__ import annotations
+
+import signal
+import threading
+from contextlib import contextmanager
+from dataclasses import dataclass
+from pathlib import Path
+
+import viser
+
+from app.core.config import Settings
+from hydm_core import HydmError, Robot
+
+from .controller import ViewerController
+from .presets import PresetFileError, load_presets
+
+
+@dataclass
+class RunningViewer:
+    """A started viewer: its server, controller and URL. ``stop()`` shuts it down."""
+
+    server: viser.ViserServer
+    controller: ViewerController
+    host: str
+
+    @property
+    def port(self) -> int:
+        return self.server.get_port()
+
+    @property
+    def url(self) -> str:
+        return f"http://{self.host}:{self.port}/"
+
+    def stop(self) -> None:
+        self.server.stop()
+
+
+def start_viewer(
+    host: str = "127.0.0.1",
+    port: int = 8080,
+    robot: Robot | None = None,
+    presets_path: str | Path | None = None,
+    verbose: bool = False,
+) -> RunningViewer:
+    """Start a viewer server in background threads and return at once.
+
+    ``port=0`` picks a free port. viser moves on to the next free port when the
+    one asked for is taken, so read the real one from ``RunningViewer.port``.
+    """
+    robot = Robot.default() if robot is None else robot
+    presets = load_presets(presets_path)
+    server = viser.ViserServer(host=host, port=port, verbose=verbose)
+    try:
+        server.gui.configure_theme(control_width="large")
+        controller = ViewerController(server, robot, presets)
+    except BaseException:
+        server.stop()
+        raise
+    return RunningViewer(server, controller, host)
+
+
+@contextmanager
+def stop_on_signals(stop: threading.Event):
+    """Set ``stop`` on SIGINT/SIGTERM while inside the block (main thread only), then restore the handlers."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = {sig: signal.getsignal(sig) for sig in (signal.SIGINT, signal.SIGTERM)}
+    for sig in previous:
+        signal.signal(sig, lambda *_: stop.set())
+    try:
+        yield
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+
+
+def run_viewer(
+    host: str | None = None,
+    port: int | None = None,
+    settings: Settings | None = None,
+    stop: threading.Event | None = None,
+) -> int:
+    """``hydm viewer``: serve the pose planner until Ctrl-C/SIGTERM (or ``stop`` is set). Returns the exit code."""
+    settings = Settings() if settings is None else settings
+    stop = threading.Event() if stop is None else stop
+    try:
+        robot = settings.load_robot()
+        viewer = start_viewer(
+            host=settings.viewer_host if host is None else host,
+            port=settings.viewer_port if port is None else port,
+            robot=robot,
+        )
+    except (HydmError, PresetFileError, OSError) as exc:
+        print(f"hydm viewer: {exc}", flush=True)
+        return 2
+    print(f"HydM viewer ({robot.name}): {viewer.url}", flush=True)
+    with stop_on_signals(stop):
+        try:
+            while not stop.wait(0.5):
+                pass
+        finally:
+            viewer.stop()
+    return 0

@@ -1,0 +1,249 @@
+"""The 3D scene: the arm drawn from the core's FK, the target, ghost branches, workspace.
+
+Scene units are metres (the core's millimetres / 1000), z up, world frame = the
+core's world frame. Node names mirror the kinematic chain, each frame a child of
+the previous one, so a node's pose is the link transform ``T_{i-1,i}``::
+
+    /hydm/base                         base frame {0} in the world (T_world_base)
+    /hydm/base/link0_a, link0_d        solids of the link from {0} to {1}
+    /hydm/base/j1                      frame {1}; joint 1 turns about its z axis
+    /hydm/base/j1/axis, housing        joint 1's axis line and housing
+    /hydm/base/j1/link1_a, link1_d     solids of the link from {1} to {2}
+    /hydm/base/j1/j2/.../j6/tool       the TCP; /tool/gripper/* the gripper
+    .../axes                           optional per-frame triads ("Joint frames" toggle)
+    /target, /target/marker            the target frame (red when unreachable)
+    /target_gizmo                      the draggable transform controls
+    /ghosts/b<k>                       branch k of the target drawn as a faint arm
+    /workspace                         sampled reachable TCP positions
+
+Link solids are sized from the robot: the link from frame {k} to {k+1} is the
+common normal ``a_k`` along ``x_k`` (a box) and the offset ``d_{k+1}`` along
+``z_{k+1}`` (a cylinder), both read from the core's ``joint_frames`` at zero
+joints, so a user's robot file changes the picture.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+import viser
+from numpy.typing import NDArray
+
+from hydm_core import Robot, invert_transform, matrix_to_quaternion_wxyz
+from hydm_core._verify import sample_joints
+
+from .state import MM_PER_M, ViewerState, target_box_mm, target_to_scene
+
+CHAIN = ("base", "j1", "j2", "j3", "j4", "j5", "j6", "tool")
+"""Node name of each of the core's 8 frames (``Robot.joint_frames`` order)."""
+LINK_COLOR = (232, 160, 40)  # hydraulic-machine yellow
+HOUSING_COLOR = (70, 74, 82)
+AXIS_COLOR = (40, 120, 230)
+GRIPPER_COLOR = (60, 60, 66)
+TARGET_OK_COLOR = (40, 180, 80)
+TARGET_BAD_COLOR = (220, 40, 40)
+GHOST_WITHIN_COLOR = (120, 150, 210)
+GHOST_OUTSIDE_COLOR = (235, 110, 150)
+WORKSPACE_SAMPLES = 20_000
+_MIN_SEGMENT_MM = 1.0
+
+
+def chain_paths() -> tuple[str, ...]:
+    """Full scene path of each chain frame: ``/hydm/base``, ``/hydm/base/j1``, ..."""
+    paths, prefix = [], "/hydm"
+    for name in CHAIN:
+        prefix = f"{prefix}/{name}"
+        paths.append(prefix)
+    return tuple(paths)
+
+
+def _wxyz_z_to(direction: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Quaternion turning the local z axis onto ``direction`` (3,)."""
+    z = direction / np.linalg.norm(direction)
+    helper = np.array([1.0, 0.0, 0.0]) if abs(z[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    x = np.cross(helper, z)
+    x /= np.linalg.norm(x)
+    return matrix_to_quaternion_wxyz(np.column_stack([x, np.cross(z, x), z]))
+
+
+def _pose(T: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Scene ``(position [m], wxyz)`` of a transform in [mm]."""
+    return T[:3, 3] / MM_PER_M, matrix_to_quaternion_wxyz(T[:3, :3])
+
+
+class ArmScene:
+    """Builds the scene once and updates it from a :class:`ViewerState`."""
+
+    def __init__(self, scene: viser.SceneApi, robot: Robot, state: ViewerState) -> None:
+        self.scene = scene
+        self.robot = robot
+        self.paths = chain_paths()
+        frames0 = robot.joint_frames(np.zeros(6))
+        reach_m = robot.reach_mm / MM_PER_M
+        self.radius_m = float(np.clip(0.022 * reach_m, 0.015, 0.08))
+        # The link from frame k to k+1, in frame k: x part a_k and z_{k+1} part d_{k+1}.
+        self.link_offsets_mm = [(invert_transform(frames0[k]) @ frames0[k + 1])[:3, 3] for k in range(7)]
+        self.grid = scene.add_grid(
+            "/grid",
+            width=2.6 * reach_m,
+            height=2.6 * reach_m,
+            cell_size=0.1,
+            section_size=0.5,
+            position=(0.0, 0.0, float(robot.T_world_base[2, 3]) / MM_PER_M),
+        )
+        self.nodes = [scene.add_frame(path, show_axes=False) for path in self.paths]
+        self.frame_axes = [
+            scene.add_frame(f"{path}/axes", axes_length=4 * self.radius_m, axes_radius=self.radius_m / 8, visible=False)
+            for path in self.paths
+        ]
+        for k in range(7):
+            self._add_link(k)
+        for k in range(1, 7):
+            self._add_joint(k)
+        self._add_gripper()
+        self._add_target()
+        self.ghosts = [
+            scene.add_line_segments(
+                f"/ghosts/b{b}",
+                points=np.zeros((1, 2, 3), np.float32),
+                colors=GHOST_WITHIN_COLOR,
+                thickness=0.5 * self.radius_m,
+                visible=False,
+            )
+            for b in range(8)
+        ]
+        self.ghosts_enabled = True
+        self.workspace: viser.PointCloudHandle | None = None
+        self.show(state)
+
+    # ------------------------------------------------------------- building
+    def _taper(self, k: int) -> float:
+        return self.radius_m * (1.0, 1.0, 0.9, 0.75, 0.6, 0.5, 0.45)[k]
+
+    def _add_link(self, k: int) -> None:
+        ax, ay, az = self.link_offsets_mm[k]
+        r = self._taper(k)
+        parent = self.paths[k]
+        if abs(ax) > _MIN_SEGMENT_MM:  # common normal a_k along x_k
+            self.scene.add_box(
+                f"{parent}/link{k}_a",
+                dimensions=(abs(ax) / MM_PER_M + r, 1.6 * r, 1.6 * r),
+                color=LINK_COLOR,
+                position=(ax / 2 / MM_PER_M, 0.0, 0.0),
+            )
+        d = np.array([0.0, ay, az])
+        length = float(np.linalg.norm(d))
+        if length > _MIN_SEGMENT_MM:  # offset d_{k+1} along z_{k+1}
+            self.scene.add_cylinder(
+                f"{parent}/link{k}_d",
+                radius=0.8 * r if k < 6 else 0.4 * r,
+                height=length / MM_PER_M,
+                color=LINK_COLOR,
+                position=(ax / MM_PER_M, ay / 2 / MM_PER_M, az / 2 / MM_PER_M),
+                wxyz=_wxyz_z_to(d),
+            )
+
+    def _add_joint(self, k: int) -> None:
+        r = self._taper(k - 1)
+        path = self.paths[k]
+        self.scene.add_cylinder(f"{path}/housing", radius=1.1 * r, height=2.3 * r, color=HOUSING_COLOR)
+        self.scene.add_cylinder(f"{path}/axis", radius=0.12 * r, height=5.0 * r, color=AXIS_COLOR)
+
+    def _add_gripper(self) -> None:
+        g = 2.0 * self.radius_m
+        tool = self.paths[7]
+        self.scene.add_box(
+            f"{tool}/gripper/palm", dimensions=(0.5 * g, 1.3 * g, 0.25 * g), color=GRIPPER_COLOR, position=(0, 0, -g)
+        )
+        for side, y in (("left", 0.5 * g), ("right", -0.5 * g)):
+            self.scene.add_box(
+                f"{tool}/gripper/finger_{side}",
+                dimensions=(0.35 * g, 0.15 * g, g),
+                color=GRIPPER_COLOR,
+                position=(0.0, y, -0.5 * g),
+            )
+        self.scene.add_icosphere(f"{tool}/tcp", radius=0.2 * self.radius_m, color=(250, 250, 250))
+
+    def _add_target(self) -> None:
+        reach_m = self.robot.reach_mm / MM_PER_M
+        self.target = self.scene.add_frame("/target", axes_length=5 * self.radius_m, axes_radius=self.radius_m / 6)
+        self.target_marker = self.scene.add_icosphere(
+            "/target/marker", radius=0.55 * self.radius_m, color=TARGET_OK_COLOR, opacity=0.85
+        )
+        self.gizmo = self.scene.add_transform_controls(
+            "/target_gizmo",
+            scale=max(0.25, 0.16 * reach_m),
+            depth_test=False,
+            translation_limits=tuple((lo / MM_PER_M, hi / MM_PER_M) for lo, hi in target_box_mm(self.robot)),
+        )
+
+    # ------------------------------------------------------------- updating
+    def show(self, state: ViewerState, move_gizmo: bool = True) -> None:
+        """Bring every node to ``state`` (call inside ``server.atomic()``).
+
+        ``move_gizmo=False`` while the gizmo is being dragged: its pose comes from
+        the browser, and setting it would fight the drag.
+        """
+        frames = self.robot.joint_frames(np.asarray(state.joints_rad))
+        parent = np.eye(4)
+        for node, T in zip(self.nodes, frames, strict=True):
+            node.position, node.wxyz = _pose(invert_transform(parent) @ T)
+            parent = T
+        position, wxyz = target_to_scene(state.target)
+        self.target.position, self.target.wxyz = position, wxyz
+        self.target_marker.color = TARGET_OK_COLOR if state.target_reachable else TARGET_BAD_COLOR
+        if move_gizmo:
+            self.gizmo.position, self.gizmo.wxyz = position, wxyz
+        self.gizmo.visible = state.mode == "IK"
+        self._show_ghosts(state)
+
+    def _show_ghosts(self, state: ViewerState) -> None:
+        by_branch = {g.branch: g for g in state.ghosts}
+        for b, handle in enumerate(self.ghosts):
+            ghost = by_branch.get(b)
+            if ghost is None or not self.ghosts_enabled:
+                handle.visible = False
+                continue
+            handle.points = self.arm_polyline(np.asarray(ghost.joints_rad))
+            handle.colors = np.broadcast_to(
+                np.array(GHOST_WITHIN_COLOR if ghost.within_limits else GHOST_OUTSIDE_COLOR, np.uint8),
+                handle.points.shape,
+            ).copy()
+            handle.visible = True
+
+    def arm_polyline(self, q: NDArray[np.float64]) -> NDArray[np.float32]:
+        """The arm's link centre lines in the world [m] as segments (N, 2, 3), for ghosts."""
+        frames = self.robot.joint_frames(q)
+        points = []
+        for k in range(7):
+            ax = self.link_offsets_mm[k][0]
+            elbow = frames[k] @ np.array([ax, 0.0, 0.0, 1.0])
+            points += [frames[k][:3, 3], elbow[:3], elbow[:3], frames[k + 1][:3, 3]]
+        return (np.array(points).reshape(-1, 2, 3) / MM_PER_M).astype(np.float32)
+
+    # ------------------------------------------------------------- toggles
+    def set_ghosts_visible(self, state: ViewerState, visible: bool) -> None:
+        self.ghosts_enabled = bool(visible)
+        self._show_ghosts(state)
+
+    def set_frames_visible(self, visible: bool) -> None:
+        for axes in self.frame_axes:
+            axes.visible = bool(visible)
+
+    def set_workspace_visible(self, visible: bool) -> None:
+        """Show sampled reachable TCP positions (joints uniform inside the limits; built on first use)."""
+        if visible and self.workspace is None:
+            q = sample_joints(self.robot, WORKSPACE_SAMPLES, np.random.default_rng(0))
+            points = self.robot.fk(q)[:, :3, 3] / MM_PER_M
+            height = (points[:, 2] - points[:, 2].min()) / max(float(np.ptp(points[:, 2])), 1e-9)
+            colors = np.stack([60 + 150 * height, 90 + 60 * (1 - height), 230 - 130 * height], -1).astype(np.uint8)
+            self.workspace = self.scene.add_point_cloud(
+                "/workspace", points=points.astype(np.float32), colors=colors, point_size=0.012
+            )
+        if self.workspace is not None:
+            self.workspace.visible = bool(visible)
+
+    def on_gizmo(self, callback: Callable[[viser.TransformControlsEvent], None]) -> None:
+        """Register ``callback`` for gizmo drags (browser-originated)."""
+        self.gizmo.on_update(callback)
