@@ -1,0 +1,44 @@
+"""The plans store: named poses and maintenance plans in an embedded SQLite database.
+
+Why stdlib :mod:`sqlite3` and not an ORM: the store is three small tables with
+fixed queries; plain SQL keeps every statement visible (including the
+transaction boundaries and pragmas the durability argument rests on) and adds
+no dependency. SQLAlchemy would buy portability to other databases, which an
+embedded, single-file store does not need.
+
+Semantics (long form in ``docs/plans.md``):
+
+* One file ``<data_dir>/hydm.sqlite3``; WAL journal, ``foreign_keys=ON``,
+  ``synchronous=FULL``: a write is acknowledged only after its commit record is
+  fsynced to the WAL, so it survives ``kill -9`` *and* power loss. (In WAL mode
+  ``synchronous=NORMAL`` would survive a process crash only; the write rate of
+  this store is a few per minute, the fsync costs nothing that matters.)
+* Every write is one ``BEGIN IMMEDIATE`` transaction: a crash mid-write leaves
+  the previous state.
+* Schema migrations (:mod:`app.store._schema`) are ordered and applied at open,
+  recorded in ``schema_migrations``; a database newer than the code is refused.
+* Poses are saved only when reachable: the caller passes the joints it chose
+  (IK at save time), and the store requires them.
+* Plans refer to poses by id. Editing a pose changes every plan using it;
+  deleting a pose that a plan uses is refused (:class:`PoseInUseError`).
+* Thread-safe: one connection per thread (FastAPI's threadpool, the viewer's
+  thread); SQLite serialises writers, ``busy_timeout`` makes them wait.
+"""
+
+from ._errors import DuplicateNameError as DuplicateNameError
+from ._errors import InvalidRecordError as InvalidRecordError
+from ._errors import MissingPoseError as MissingPoseError
+from ._errors import NotFoundError as NotFoundError
+from ._errors import PoseInUseError as PoseInUseError
+from ._errors import SchemaVersionError as SchemaVersionError
+from ._errors import StoreError as StoreError
+from ._records import MOTIONS as MOTIONS
+from ._records import Page as Page
+from ._records import PlanRecord as PlanRecord
+from ._records import PlanStepInput as PlanStepInput
+from ._records import PlanStepRecord as PlanStepRecord
+from ._records import PoseRecord as PoseRecord
+from ._schema import MIGRATIONS as MIGRATIONS
+from ._schema import SCHEMA_VERSION as SCHEMA_VERSION
+from ._store import DATABASE_FILE as DATABASE_FILE
+from ._store import Store as Store

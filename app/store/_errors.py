@@ -1,0 +1,67 @@
+"""Store errors: one base class; the web layer maps each subclass to one HTTP status."""
+
+from __future__ import annotations
+
+
+class StoreError(Exception):
+    """Base class of every error raised by :mod:`app.store`."""
+
+
+class NotFoundError(StoreError, LookupError):
+    """No pose or plan with this id (HTTP 404).
+
+    Attributes:
+        kind: ``"pose"`` or ``"plan"``.
+        id: the id asked for.
+    """
+
+    def __init__(self, kind: str, id: int) -> None:
+        super().__init__(f"{kind} {id} does not exist")
+        self.kind = kind
+        self.id = id
+
+
+class DuplicateNameError(StoreError):
+    """Another pose (or plan) already has this name (HTTP 409)."""
+
+    def __init__(self, kind: str, name: str) -> None:
+        super().__init__(f"a {kind} named {name!r} already exists")
+        self.kind = kind
+        self.name = name
+
+
+class PoseInUseError(StoreError):
+    """The pose is a step of at least one plan and cannot be deleted (HTTP 409).
+
+    Attributes:
+        pose_id: the pose.
+        plans: ``(id, name)`` of every plan using it.
+    """
+
+    def __init__(self, pose_id: int, plans: tuple[tuple[int, str], ...]) -> None:
+        names = ", ".join(f"{name!r} (id {pid})" for pid, name in plans)
+        super().__init__(f"pose {pose_id} is used by plan(s) {names}: remove it from them first")
+        self.pose_id = pose_id
+        self.plans = plans
+
+
+class MissingPoseError(StoreError, ValueError):
+    """A plan step names a pose id that does not exist (HTTP 422).
+
+    Attributes:
+        step: index of the step in the request.
+        pose_id: the unknown id.
+    """
+
+    def __init__(self, step: int, pose_id: int) -> None:
+        super().__init__(f"steps[{step}]: pose {pose_id} does not exist")
+        self.step = step
+        self.pose_id = pose_id
+
+
+class InvalidRecordError(StoreError, ValueError):
+    """A field is missing, of the wrong shape or out of range (HTTP 422). The message names it."""
+
+
+class SchemaVersionError(StoreError):
+    """The database was written by a newer version of this code (schema version above ours)."""

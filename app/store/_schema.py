@@ -1,0 +1,56 @@
+"""Schema migrations of the plans store, applied in order at open.
+
+Each entry is ``(version, description, SQL)``; versions are consecutive from 1.
+Never edit a released migration: append a new one. ``schema_migrations`` holds
+one row per applied version.
+"""
+
+from __future__ import annotations
+
+MIGRATIONS: tuple[tuple[int, str, str], ...] = (
+    (
+        1,
+        "poses, plans and plan steps",
+        """
+        CREATE TABLE poses (
+            id          INTEGER PRIMARY KEY,
+            name        TEXT    NOT NULL UNIQUE CHECK (length(name) BETWEEN 1 AND 200),
+            x_mm        REAL    NOT NULL,
+            y_mm        REAL    NOT NULL,
+            z_mm        REAL    NOT NULL,
+            alpha_deg   REAL    NOT NULL,
+            beta_deg    REAL    NOT NULL,
+            gamma_deg   REAL    NOT NULL,
+            j1_deg      REAL    NOT NULL,
+            j2_deg      REAL    NOT NULL,
+            j3_deg      REAL    NOT NULL,
+            j4_deg      REAL    NOT NULL,
+            j5_deg      REAL    NOT NULL,
+            j6_deg      REAL    NOT NULL,
+            note        TEXT    NOT NULL DEFAULT '',
+            created_at  TEXT    NOT NULL,
+            updated_at  TEXT    NOT NULL
+        );
+        CREATE TABLE plans (
+            id          INTEGER PRIMARY KEY,
+            name        TEXT    NOT NULL UNIQUE CHECK (length(name) BETWEEN 1 AND 200),
+            note        TEXT    NOT NULL DEFAULT '',
+            created_at  TEXT    NOT NULL,
+            updated_at  TEXT    NOT NULL
+        );
+        CREATE TABLE plan_steps (
+            plan_id         INTEGER NOT NULL REFERENCES plans(id) ON DELETE CASCADE,
+            position        INTEGER NOT NULL CHECK (position >= 0),
+            pose_id         INTEGER NOT NULL REFERENCES poses(id) ON DELETE RESTRICT,
+            motion          TEXT    NOT NULL CHECK (motion IN ('joint', 'linear')),
+            speed           REAL    CHECK (speed IS NULL OR (speed > 0 AND speed <= 1)),
+            tcp_speed_mm_s  REAL    CHECK (tcp_speed_mm_s IS NULL OR tcp_speed_mm_s > 0),
+            PRIMARY KEY (plan_id, position)
+        );
+        CREATE INDEX plan_steps_by_pose ON plan_steps(pose_id);
+        """,
+    ),
+)
+
+SCHEMA_VERSION = MIGRATIONS[-1][0]
+"""The schema version this code writes."""

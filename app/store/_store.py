@@ -1,0 +1,472 @@
+"""The :class:`Store`: transactional CRUD of poses and plans over SQLite (see the package docstring)."""
+
+from __future__ import annotations
+
+import math
+import sqlite3
+import threading
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
+from datetime import UTC, datetime
+from pathlib import Path
+from typing import Any
+
+from ._errors import (
+    DuplicateNameError,
+    InvalidRecordError,
+    MissingPoseError,
+    NotFoundError,
+    PoseInUseError,
+    SchemaVersionError,
+)
+from ._records import MOTIONS, Page, PlanRecord, PlanStepInput, PlanStepRecord, PoseRecord
+from ._schema import MIGRATIONS, SCHEMA_VERSION
+
+DATABASE_FILE = "hydm.sqlite3"
+"""File name of the database inside the data directory."""
+BUSY_TIMEOUT_S = 10.0
+"""How long a writer waits for another one to commit before giving up [s]."""
+MAX_NAME_LENGTH = 200
+MAX_NOTE_LENGTH = 10_000
+MAX_PAGE = 1000
+MAX_STEPS = 1000
+
+_UNSET: Any = object()
+_POSE_COLUMNS = (
+    "id, name, x_mm, y_mm, z_mm, alpha_deg, beta_deg, gamma_deg, "
+    "j1_deg, j2_deg, j3_deg, j4_deg, j5_deg, j6_deg, note, created_at, updated_at"
+)
+
+
+def _now() -> str:
+    return datetime.now(UTC).isoformat(timespec="microseconds")
+
+
+class Store:
+    """Poses and plans in ``<data_dir>/hydm.sqlite3``. Safe to share between threads.
+
+    Opening creates the directory and the file if needed and applies pending
+    migrations. Each thread gets its own connection on first use; :meth:`close`
+    closes them all.
+
+    Raises (every method): :class:`InvalidRecordError` for bad fields,
+    :class:`NotFoundError`, :class:`DuplicateNameError`, :class:`PoseInUseError`,
+    :class:`MissingPoseError` as documented per method.
+    """
+
+    def __init__(self, data_dir: str | Path) -> None:
+        self.data_dir = Path(data_dir)
+        self.data_dir.mkdir(parents=True, exist_ok=True)
+        self.path = self.data_dir / DATABASE_FILE
+        self._local = threading.local()
+        self._connections: list[sqlite3.Connection] = []
+        self._lock = threading.Lock()
+        self._closed = False
+        self._migrate()
+
+    # ------------------------------------------------------------ connections
+    def _connect(self) -> sqlite3.Connection:
+        conn = getattr(self._local, "conn", None)
+        if conn is not None:
+            return conn
+        if self._closed:
+            raise RuntimeError("the store is closed")
+        # isolation_level=None: no implicit transactions; every write below opens
+        # its own BEGIN IMMEDIATE. check_same_thread=False only so that close()
+        # may close other threads' connections; each is used by its own thread.
+        conn = sqlite3.connect(self.path, timeout=BUSY_TIMEOUT_S, isolation_level=None, check_same_thread=False)
+        conn.row_factory = sqlite3.Row
+        mode = conn.execute("PRAGMA journal_mode=WAL").fetchone()[0]
+        if mode.lower() != "wal":
+            conn.close()
+            raise RuntimeError(f"{self.path}: cannot switch to WAL journal mode (got {mode!r})")
+        conn.execute("PRAGMA synchronous=FULL")
+        conn.execute("PRAGMA foreign_keys=ON")
+        self._local.conn = conn
+        with self._lock:
+            self._connections.append(conn)
+        return conn
+
+    @contextmanager
+    def _write(self) -> Iterator[sqlite3.Connection]:
+        """One write transaction: ``BEGIN IMMEDIATE`` ... ``COMMIT`` (rolled back on any error)."""
+        conn = self._connect()
+        conn.execute("BEGIN IMMEDIATE")
+        try:
+            yield conn
+        except BaseException:
+            conn.execute("ROLLBACK")
+            raise
+        conn.execute("COMMIT")
+
+    @contextmanager
+    def _read(self) -> Iterator[sqlite3.Connection]:
+        """One read transaction: a consistent snapshot for multi-statement reads."""
+        conn = self._connect()
+        conn.execute("BEGIN")
+        try:
+            yield conn
+        finally:
+            conn.execute("COMMIT")
+
+    def close(self) -> None:
+        """Close every connection (call at shutdown; the store is unusable afterwards)."""
+        with self._lock:
+            self._closed = True
+            connections, self._connections = self._connections, []
+        for conn in connections:
+            conn.close()
+        self._local = threading.local()
+
+    def __enter__(self) -> Store:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    # ------------------------------------------------------------- migrations
+    def _migrate(self) -> None:
+        with self._write() as conn:
+            conn.execute(
+                "CREATE TABLE IF NOT EXISTS schema_migrations ("
+                " version INTEGER PRIMARY KEY, description TEXT NOT NULL, applied_at TEXT NOT NULL)"
+            )
+            current = conn.execute("SELECT COALESCE(MAX(version), 0) FROM schema_migrations").fetchone()[0]
+            if current > SCHEMA_VERSION:
+                raise SchemaVersionError(
+                    f"{self.path}: schema version {current} is newer than this code's {SCHEMA_VERSION}; "
+                    "upgrade HydM or use another HYDM_DATA_DIR"
+                )
+            for version, description, sql in MIGRATIONS:
+                if version <= current:
+                    continue
+                for statement in (s.strip() for s in sql.split(";")):
+                    if statement:
+                        conn.execute(statement)
+                conn.execute(
+                    "INSERT INTO schema_migrations (version, description, applied_at) VALUES (?, ?, ?)",
+                    (version, description, _now()),
+                )
+
+    def schema_version(self) -> int:
+        """The schema version of the open database."""
+        return int(self._connect().execute("SELECT MAX(version) FROM schema_migrations").fetchone()[0])
+
+    def integrity_check(self) -> str:
+        """``PRAGMA integrity_check``: ``"ok"`` for a sound database."""
+        return str(self._connect().execute("PRAGMA integrity_check").fetchone()[0])
+
+    # ------------------------------------------------------------------ poses
+    def create_pose(
+        self,
+        name: str,
+        position_mm: Sequence[float],
+        euler_zyz_deg: Sequence[float],
+        joints_deg: Sequence[float],
+        note: str = "",
+    ) -> PoseRecord:
+        """Save a pose with the joints chosen for it. Raises :class:`DuplicateNameError`."""
+        name = _name(name)
+        values = (*_vector(position_mm, 3, "position_mm"), *_vector(euler_zyz_deg, 3, "euler_zyz_deg"))
+        joints = _vector(joints_deg, 6, "joints_deg")
+        note = _note(note)
+        now = _now()
+        with self._write() as conn:
+            try:
+                cursor = conn.execute(
+                    f"INSERT INTO poses ({_POSE_COLUMNS.removeprefix('id, ')}) "
+                    "VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
+                    (name, *values, *joints, note, now, now),
+                )
+            except sqlite3.IntegrityError as exc:
+                raise _integrity(exc, "pose", name) from None
+            row = conn.execute(f"SELECT {_POSE_COLUMNS} FROM poses WHERE id = ?", (cursor.lastrowid,)).fetchone()
+            return _pose(row)
+
+    def get_pose(self, pose_id: int) -> PoseRecord:
+        """The pose with this id. Raises :class:`NotFoundError`."""
+        row = self._connect().execute(f"SELECT {_POSE_COLUMNS} FROM poses WHERE id = ?", (_id(pose_id),)).fetchone()
+        if row is None:
+            raise NotFoundError("pose", pose_id)
+        return _pose(row)
+
+    def find_pose(self, name: str) -> PoseRecord | None:
+        """The pose with this name, or ``None``."""
+        row = self._connect().execute(f"SELECT {_POSE_COLUMNS} FROM poses WHERE name = ?", (name.strip(),)).fetchone()
+        return None if row is None else _pose(row)
+
+    def list_poses(self, limit: int = 100, offset: int = 0) -> Page[PoseRecord]:
+        """Poses in id order, ``limit`` (1..1000) from ``offset``, and the total count."""
+        limit, offset = _page(limit, offset)
+        with self._read() as conn:
+            rows = conn.execute(
+                f"SELECT {_POSE_COLUMNS} FROM poses ORDER BY id LIMIT ? OFFSET ?", (limit, offset)
+            ).fetchall()
+            total = conn.execute("SELECT COUNT(*) FROM poses").fetchone()[0]
+        return Page(items=tuple(_pose(r) for r in rows), total=int(total))
+
+    def update_pose(
+        self,
+        pose_id: int,
+        *,
+        name: str = _UNSET,
+        position_mm: Sequence[float] = _UNSET,
+        euler_zyz_deg: Sequence[float] = _UNSET,
+        joints_deg: Sequence[float] = _UNSET,
+        note: str = _UNSET,
+    ) -> PoseRecord:
+        """Change the given fields of a pose (position, orientation and joints go together).
+
+        Raises :class:`NotFoundError`, :class:`DuplicateNameError`.
+        """
+        target = (position_mm, euler_zyz_deg, joints_deg)
+        if any(v is _UNSET for v in target) and not all(v is _UNSET for v in target):
+            raise InvalidRecordError("position_mm, euler_zyz_deg and joints_deg must be updated together")
+        sets: list[str] = []
+        params: list[Any] = []
+        if name is not _UNSET:
+            name = _name(name)
+            sets.append("name = ?")
+            params.append(name)
+        if position_mm is not _UNSET:
+            columns = ("x_mm", "y_mm", "z_mm", "alpha_deg", "beta_deg", "gamma_deg")
+            columns += tuple(f"j{i}_deg" for i in range(1, 7))
+            values = (
+                *_vector(position_mm, 3, "position_mm"),
+                *_vector(euler_zyz_deg, 3, "euler_zyz_deg"),
+                *_vector(joints_deg, 6, "joints_deg"),
+            )
+            sets += [f"{c} = ?" for c in columns]
+            params += values
+        if note is not _UNSET:
+            sets.append("note = ?")
+            params.append(_note(note))
+        with self._write() as conn:
+            if sets:
+                try:
+                    cursor = conn.execute(
+                        f"UPDATE poses SET {', '.join(sets)}, updated_at = ? WHERE id = ?",
+                        (*params, _now(), _id(pose_id)),
+                    )
+                except sqlite3.IntegrityError as exc:
+                    raise _integrity(exc, "pose", name) from None
+                if cursor.rowcount == 0:
+                    raise NotFoundError("pose", pose_id)
+            row = conn.execute(f"SELECT {_POSE_COLUMNS} FROM poses WHERE id = ?", (_id(pose_id),)).fetchone()
+            if row is None:
+                raise NotFoundError("pose", pose_id)
+            return _pose(row)
+
+    def delete_pose(self, pose_id: int) -> None:
+        """Delete a pose. Raises :class:`NotFoundError`; :class:`PoseInUseError` if a plan uses it."""
+        with self._write() as conn:
+            users = conn.execute(
+                "SELECT DISTINCT plans.id, plans.name FROM plan_steps JOIN plans ON plans.id = plan_steps.plan_id "
+                "WHERE plan_steps.pose_id = ? ORDER BY plans.id",
+                (_id(pose_id),),
+            ).fetchall()
+            if users:
+                raise PoseInUseError(pose_id, tuple((int(r[0]), str(r[1])) for r in users))
+            if conn.execute("DELETE FROM poses WHERE id = ?", (pose_id,)).rowcount == 0:
+                raise NotFoundError("pose", pose_id)
+
+    # ------------------------------------------------------------------ plans
+    def create_plan(self, name: str, steps: Sequence[PlanStepInput], note: str = "") -> PlanRecord:
+        """Save a plan. Raises :class:`DuplicateNameError`, :class:`MissingPoseError`."""
+        name = _name(name)
+        note = _note(note)
+        steps = _steps(steps)
+        now = _now()
+        with self._write() as conn:
+            try:
+                cursor = conn.execute(
+                    "INSERT INTO plans (name, note, created_at, updated_at) VALUES (?, ?, ?, ?)", (name, note, now, now)
+                )
+            except sqlite3.IntegrityError as exc:
+                raise _integrity(exc, "plan", name) from None
+            plan_id = int(cursor.lastrowid)  # type: ignore[arg-type]
+            _insert_steps(conn, plan_id, steps)
+            return _plan(conn, plan_id)
+
+    def get_plan(self, plan_id: int) -> PlanRecord:
+        """The plan with this id. Raises :class:`NotFoundError`."""
+        with self._read() as conn:
+            return _plan(conn, _id(plan_id))
+
+    def get_plan_with_poses(self, plan_id: int) -> tuple[PlanRecord, tuple[PoseRecord, ...]]:
+        """The plan and, in step order, the pose of each step (one consistent snapshot)."""
+        with self._read() as conn:
+            plan = _plan(conn, _id(plan_id))
+            rows = conn.execute(
+                f"SELECT {', '.join('poses.' + c.strip() for c in _POSE_COLUMNS.split(','))} "
+                "FROM plan_steps JOIN poses ON poses.id = plan_steps.pose_id "
+                "WHERE plan_steps.plan_id = ? ORDER BY plan_steps.position",
+                (plan.id,),
+            ).fetchall()
+        return plan, tuple(_pose(r) for r in rows)
+
+    def list_plans(self, limit: int = 100, offset: int = 0) -> Page[PlanRecord]:
+        """Plans in id order, ``limit`` (1..1000) from ``offset``, and the total count."""
+        limit, offset = _page(limit, offset)
+        with self._read() as conn:
+            ids = [r[0] for r in conn.execute("SELECT id FROM plans ORDER BY id LIMIT ? OFFSET ?", (limit, offset))]
+            items = tuple(_plan(conn, i) for i in ids)
+            total = conn.execute("SELECT COUNT(*) FROM plans").fetchone()[0]
+        return Page(items=items, total=int(total))
+
+    def update_plan(
+        self,
+        plan_id: int,
+        *,
+        name: str = _UNSET,
+        note: str = _UNSET,
+        steps: Sequence[PlanStepInput] = _UNSET,
+    ) -> PlanRecord:
+        """Change the given fields; ``steps`` replaces the whole list.
+
+        Raises :class:`NotFoundError`, :class:`DuplicateNameError`, :class:`MissingPoseError`.
+        """
+        sets: list[str] = []
+        params: list[Any] = []
+        if name is not _UNSET:
+            name = _name(name)
+            sets.append("name = ?")
+            params.append(name)
+        if note is not _UNSET:
+            sets.append("note = ?")
+            params.append(_note(note))
+        if steps is not _UNSET:
+            steps = _steps(steps)
+        with self._write() as conn:
+            try:
+                cursor = conn.execute(
+                    f"UPDATE plans SET {''.join(s + ', ' for s in sets)}updated_at = ? WHERE id = ?",
+                    (*params, _now(), _id(plan_id)),
+                )
+            except sqlite3.IntegrityError as exc:
+                raise _integrity(exc, "plan", name) from None
+            if cursor.rowcount == 0:
+                raise NotFoundError("plan", plan_id)
+            if steps is not _UNSET:
+                conn.execute("DELETE FROM plan_steps WHERE plan_id = ?", (plan_id,))
+                _insert_steps(conn, plan_id, steps)
+            return _plan(conn, plan_id)
+
+    def delete_plan(self, plan_id: int) -> None:
+        """Delete a plan and its steps (the poses stay). Raises :class:`NotFoundError`."""
+        with self._write() as conn:
+            if conn.execute("DELETE FROM plans WHERE id = ?", (_id(plan_id),)).rowcount == 0:
+                raise NotFoundError("plan", plan_id)
+
+
+# ------------------------------------------------------------------- helpers
+def _id(value: int) -> int:
+    if isinstance(value, bool) or not isinstance(value, int):
+        raise InvalidRecordError(f"id: expected an integer, got {value!r}")
+    return value
+
+
+def _name(value: str) -> str:
+    if not isinstance(value, str):
+        raise InvalidRecordError(f"name: expected a string, got {type(value).__name__}")
+    name = value.strip()
+    if not 1 <= len(name) <= MAX_NAME_LENGTH:
+        raise InvalidRecordError(f"name: must be 1 to {MAX_NAME_LENGTH} characters (not blank), got {len(name)}")
+    return name
+
+
+def _note(value: str | None) -> str:
+    if value is None:
+        return ""
+    if not isinstance(value, str):
+        raise InvalidRecordError(f"note: expected a string, got {type(value).__name__}")
+    if len(value) > MAX_NOTE_LENGTH:
+        raise InvalidRecordError(f"note: at most {MAX_NOTE_LENGTH} characters, got {len(value)}")
+    return value
+
+
+def _vector(values: Sequence[float], n: int, name: str) -> tuple[float, ...]:
+    try:
+        out = tuple(float(v) for v in values)
+    except (TypeError, ValueError):
+        raise InvalidRecordError(f"{name}: expected {n} numbers, got {values!r}") from None
+    if len(out) != n:
+        raise InvalidRecordError(f"{name}: expected {n} numbers, got {len(out)}")
+    if not all(math.isfinite(v) for v in out):
+        raise InvalidRecordError(f"{name}: every value must be finite, got {out!r}")
+    return out
+
+
+def _page(limit: int, offset: int) -> tuple[int, int]:
+    if isinstance(limit, bool) or not isinstance(limit, int) or not 1 <= limit <= MAX_PAGE:
+        raise InvalidRecordError(f"limit: must be an integer in 1..{MAX_PAGE}, got {limit!r}")
+    if isinstance(offset, bool) or not isinstance(offset, int) or offset < 0:
+        raise InvalidRecordError(f"offset: must be an integer >= 0, got {offset!r}")
+    return limit, offset
+
+
+def _steps(steps: Sequence[PlanStepInput]) -> tuple[PlanStepInput, ...]:
+    steps = tuple(steps)
+    if len(steps) > MAX_STEPS:
+        raise InvalidRecordError(f"steps: at most {MAX_STEPS}, got {len(steps)}")
+    for i, step in enumerate(steps):
+        if not isinstance(step, PlanStepInput):
+            raise InvalidRecordError(f"steps[{i}]: expected a PlanStepInput, got {type(step).__name__}")
+        _id(step.pose_id)
+        if step.motion not in MOTIONS:
+            raise InvalidRecordError(f"steps[{i}].motion: expected one of {', '.join(MOTIONS)}, got {step.motion!r}")
+        if step.speed is not None and not (math.isfinite(step.speed) and 0 < step.speed <= 1):
+            raise InvalidRecordError(f"steps[{i}].speed: must be in (0, 1], got {step.speed!r}")
+        tcp = step.tcp_speed_mm_s
+        if tcp is not None and not (math.isfinite(tcp) and tcp > 0):
+            raise InvalidRecordError(f"steps[{i}].tcp_speed_mm_s: must be > 0, got {tcp!r}")
+    return steps
+
+
+def _insert_steps(conn: sqlite3.Connection, plan_id: int, steps: tuple[PlanStepInput, ...]) -> None:
+    for position, step in enumerate(steps):
+        if conn.execute("SELECT 1 FROM poses WHERE id = ?", (step.pose_id,)).fetchone() is None:
+            raise MissingPoseError(position, step.pose_id)
+        conn.execute(
+            "INSERT INTO plan_steps (plan_id, position, pose_id, motion, speed, tcp_speed_mm_s) "
+            "VALUES (?, ?, ?, ?, ?, ?)",
+            (plan_id, position, step.pose_id, step.motion, step.speed, step.tcp_speed_mm_s),
+        )
+
+
+def _integrity(exc: sqlite3.IntegrityError, kind: str, name: str) -> Exception:
+    if "UNIQUE" in str(exc):
+        return DuplicateNameError(kind, name)
+    return InvalidRecordError(f"{kind}: {exc}")
+
+
+def _pose(row: sqlite3.Row) -> PoseRecord:
+    return PoseRecord(
+        id=int(row[0]),
+        name=row[1],
+        position_mm=(row[2], row[3], row[4]),
+        euler_zyz_deg=(row[5], row[6], row[7]),
+        joints_deg=(row[8], row[9], row[10], row[11], row[12], row[13]),
+        note=row[14],
+        created_at=row[15],
+        updated_at=row[16],
+    )
+
+
+def _plan(conn: sqlite3.Connection, plan_id: int) -> PlanRecord:
+    row = conn.execute("SELECT id, name, note, created_at, updated_at FROM plans WHERE id = ?", (plan_id,)).fetchone()
+    if row is None:
+        raise NotFoundError("plan", plan_id)
+    steps = conn.execute(
+        "SELECT s.position, s.pose_id, p.name, s.motion, s.speed, s.tcp_speed_mm_s "
+        "FROM plan_steps s JOIN poses p ON p.id = s.pose_id WHERE s.plan_id = ? ORDER BY s.position",
+        (plan_id,),
+    ).fetchall()
+    return PlanRecord(
+        id=int(row[0]),
+        name=row[1],
+        note=row[2],
+        steps=tuple(PlanStepRecord(int(s[0]), int(s[1]), s[2], s[3], s[4], s[5]) for s in steps),
+        created_at=row[3],
+        updated_at=row[4],
+    )

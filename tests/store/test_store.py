@@ -1,0 +1,325 @@
+"""The plans store: CRUD, uniqueness, pagination, migrations, concurrency and crash safety."""
+
+from __future__ import annotations
+
+import os
+import signal
+import sqlite3
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import pytest
+
+from app.store import (
+    SCHEMA_VERSION,
+    DuplicateNameError,
+    InvalidRecordError,
+    MissingPoseError,
+    NotFoundError,
+    PlanStepInput,
+    PoseInUseError,
+    SchemaVersionError,
+    Store,
+)
+
+ROOT = Path(__file__).resolve().parents[2]
+JOINTS = (0.0, 60.0, -60.0, 10.0, -90.0, 0.0)
+
+
+@pytest.fixture
+def store(tmp_path):
+    with Store(tmp_path / "data") as s:
+        yield s
+
+
+def add_pose(store: Store, name: str, x: float = 1000.0):
+    return store.create_pose(name, (x, 0.0, 500.0), (0.0, 90.0, 0.0), JOINTS, note=f"note of {name}")
+
+
+def raw(path: Path) -> sqlite3.Connection:
+    """An independent connection, bypassing the Store, to inspect the file."""
+    return sqlite3.connect(path)
+
+
+# --------------------------------------------------------------------- poses
+def test_a_created_pose_reads_back_with_every_field(store):
+    created = store.create_pose("  stow ", (1.5, -2.0, 3.25), (10.0, 20.0, 30.0), JOINTS, note="park here")
+    assert created.name == "stow"
+    got = store.get_pose(created.id)
+    assert got == created
+    assert got.position_mm == (1.5, -2.0, 3.25)
+    assert got.euler_zyz_deg == (10.0, 20.0, 30.0)
+    assert got.joints_deg == JOINTS
+    assert got.note == "park here"
+    assert got.created_at == got.updated_at
+    row = raw(store.path).execute("SELECT name, x_mm, j5_deg FROM poses WHERE id = ?", (created.id,)).fetchone()
+    assert row == ("stow", 1.5, -90.0)
+
+
+def test_pose_names_are_unique(store):
+    add_pose(store, "grasp")
+    with pytest.raises(DuplicateNameError, match="grasp"):
+        add_pose(store, "grasp")
+    other = add_pose(store, "work")
+    with pytest.raises(DuplicateNameError):
+        store.update_pose(other.id, name=" grasp")
+    assert store.list_poses().total == 2
+
+
+def test_updating_a_pose_changes_only_the_given_fields(store):
+    pose = add_pose(store, "approach")
+    time.sleep(0.001)
+    renamed = store.update_pose(pose.id, name="approach-2", note="moved")
+    assert (renamed.name, renamed.note, renamed.position_mm) == ("approach-2", "moved", pose.position_mm)
+    assert renamed.created_at == pose.created_at and renamed.updated_at > pose.updated_at
+    moved = store.update_pose(pose.id, position_mm=(1, 2, 3), euler_zyz_deg=(4, 5, 6), joints_deg=(1, 2, 3, 4, 5, 6))
+    assert (moved.position_mm, moved.joints_deg, moved.name) == ((1, 2, 3), (1, 2, 3, 4, 5, 6), "approach-2")
+    with pytest.raises(InvalidRecordError, match="together"):
+        store.update_pose(pose.id, position_mm=(1, 2, 3))
+
+
+def test_missing_poses_raise_not_found(store):
+    with pytest.raises(NotFoundError, match="pose 42"):
+        store.get_pose(42)
+    with pytest.raises(NotFoundError):
+        store.update_pose(42, note="x")
+    with pytest.raises(NotFoundError):
+        store.delete_pose(42)
+
+
+def test_a_deleted_pose_is_gone(store):
+    pose = add_pose(store, "retreat")
+    store.delete_pose(pose.id)
+    with pytest.raises(NotFoundError):
+        store.get_pose(pose.id)
+    assert store.list_poses().total == 0
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "field"),
+    [
+        ({"name": "   "}, "name"),
+        ({"name": "x" * 201}, "name"),
+        ({"position_mm": (1.0, 2.0)}, "position_mm"),
+        ({"euler_zyz_deg": (0.0, float("nan"), 0.0)}, "euler_zyz_deg"),
+        ({"joints_deg": (0.0,) * 5}, "joints_deg"),
+    ],
+)
+def test_bad_pose_fields_are_refused_with_the_field_named(store, kwargs, field):
+    args = {"name": "p", "position_mm": (0, 0, 0), "euler_zyz_deg": (0, 0, 0), "joints_deg": JOINTS} | kwargs
+    with pytest.raises(InvalidRecordError, match=field):
+        store.create_pose(**args)
+    assert store.list_poses().total == 0
+
+
+def test_listing_pages_through_poses_in_id_order_with_the_total(store):
+    ids = [add_pose(store, f"p{i}").id for i in range(7)]
+    first = store.list_poses(limit=3, offset=0)
+    assert [p.id for p in first.items] == ids[:3] and first.total == 7
+    last = store.list_poses(limit=3, offset=6)
+    assert [p.id for p in last.items] == ids[6:] and last.total == 7
+    assert store.list_poses(limit=3, offset=100).items == ()
+    with pytest.raises(InvalidRecordError, match="limit"):
+        store.list_poses(limit=0)
+    with pytest.raises(InvalidRecordError, match="offset"):
+        store.list_poses(offset=-1)
+
+
+# --------------------------------------------------------------------- plans
+def test_a_plan_keeps_its_steps_in_order(store):
+    a, b, c = (add_pose(store, n) for n in ("stow", "approach", "grasp"))
+    steps = [
+        PlanStepInput(a.id),
+        PlanStepInput(b.id, "joint", speed=0.5),
+        PlanStepInput(c.id, "linear", tcp_speed_mm_s=50.0),
+        PlanStepInput(a.id, "joint"),
+    ]
+    plan = store.create_plan("replace insulator", steps, note="span 12")
+    got = store.get_plan(plan.id)
+    assert got == plan
+    assert [s.pose_id for s in got.steps] == [a.id, b.id, c.id, a.id]
+    assert [s.pose_name for s in got.steps] == ["stow", "approach", "grasp", "stow"]
+    assert [s.motion for s in got.steps] == ["joint", "joint", "linear", "joint"]
+    assert (got.steps[1].speed, got.steps[2].tcp_speed_mm_s, got.steps[0].speed) == (0.5, 50.0, None)
+    _, poses = store.get_plan_with_poses(plan.id)
+    assert [p.name for p in poses] == ["stow", "approach", "grasp", "stow"]
+
+
+def test_plan_names_are_unique(store):
+    store.create_plan("p", [])
+    with pytest.raises(DuplicateNameError):
+        store.create_plan("p", [])
+
+
+def test_a_plan_with_an_unknown_pose_is_refused_and_nothing_is_written(store):
+    a = add_pose(store, "a")
+    with pytest.raises(MissingPoseError) as info:
+        store.create_plan("bad", [PlanStepInput(a.id), PlanStepInput(999)])
+    assert (info.value.step, info.value.pose_id) == (1, 999)
+    assert store.list_plans().total == 0  # the plan row of the failed transaction was rolled back
+    assert raw(store.path).execute("SELECT COUNT(*) FROM plan_steps").fetchone()[0] == 0
+
+
+def test_updating_a_plan_replaces_its_steps_atomically(store):
+    a, b = add_pose(store, "a"), add_pose(store, "b")
+    plan = store.create_plan("p", [PlanStepInput(a.id), PlanStepInput(b.id)])
+    updated = store.update_plan(plan.id, steps=[PlanStepInput(b.id, "linear")], name="q")
+    assert [(s.pose_id, s.motion) for s in updated.steps] == [(b.id, "linear")] and updated.name == "q"
+    with pytest.raises(MissingPoseError):
+        store.update_plan(plan.id, steps=[PlanStepInput(a.id), PlanStepInput(12345)], name="r")
+    assert store.get_plan(plan.id) == updated  # the failed update changed nothing, not even the name
+
+
+def test_deleting_a_pose_used_by_a_plan_is_refused_until_the_plan_lets_go(store):
+    a, b = add_pose(store, "a"), add_pose(store, "b")
+    plan = store.create_plan("uses a", [PlanStepInput(a.id), PlanStepInput(b.id)])
+    with pytest.raises(PoseInUseError) as info:
+        store.delete_pose(a.id)
+    assert info.value.plans == ((plan.id, "uses a"),)
+    assert store.get_pose(a.id) == a
+    store.update_plan(plan.id, steps=[PlanStepInput(b.id)])
+    store.delete_pose(a.id)
+    store.delete_plan(plan.id)
+    store.delete_pose(b.id)
+    assert store.list_poses().total == 0 and store.list_plans().total == 0
+    with pytest.raises(NotFoundError):
+        store.delete_plan(plan.id)
+
+
+def test_the_database_enforces_the_pose_reference_itself(store):
+    a = add_pose(store, "a")
+    store.create_plan("p", [PlanStepInput(a.id)])
+    conn = raw(store.path)
+    conn.execute("PRAGMA foreign_keys=ON")
+    with pytest.raises(sqlite3.IntegrityError, match="FOREIGN KEY"):
+        conn.execute("DELETE FROM poses WHERE id = ?", (a.id,))
+
+
+@pytest.mark.parametrize(
+    ("step", "field"),
+    [
+        (PlanStepInput(1, "circular"), "motion"),
+        (PlanStepInput(1, speed=0.0), "speed"),
+        (PlanStepInput(1, speed=1.5), "speed"),
+        (PlanStepInput(1, tcp_speed_mm_s=-1.0), "tcp_speed_mm_s"),
+    ],
+)
+def test_bad_steps_are_refused_with_the_field_named(store, step, field):
+    add_pose(store, "a")
+    with pytest.raises(InvalidRecordError, match=field):
+        store.create_plan("p", [step])
+
+
+# ----------------------------------------------------------- file and schema
+def test_the_database_uses_wal_full_sync_and_foreign_keys(store):
+    conn = store._connect()
+    assert conn.execute("PRAGMA journal_mode").fetchone()[0] == "wal"
+    assert conn.execute("PRAGMA synchronous").fetchone()[0] == 2  # FULL
+    assert conn.execute("PRAGMA foreign_keys").fetchone()[0] == 1
+    assert raw(store.path).execute("PRAGMA journal_mode").fetchone()[0] == "wal"  # persistent in the file
+
+
+def test_data_survives_a_restart_and_migrations_run_once(tmp_path):
+    with Store(tmp_path) as first:
+        pose = add_pose(first, "stow")
+        plan = first.create_plan("p", [PlanStepInput(pose.id)])
+    with Store(tmp_path) as second:
+        assert second.get_pose(pose.id) == pose
+        assert second.get_plan(plan.id) == plan
+        assert second.schema_version() == SCHEMA_VERSION
+    rows = raw(tmp_path / "hydm.sqlite3").execute("SELECT version FROM schema_migrations").fetchall()
+    assert rows == [(v,) for v in range(1, SCHEMA_VERSION + 1)]
+
+
+def test_a_database_from_a_newer_version_is_refused(tmp_path):
+    Store(tmp_path).close()
+    conn = raw(tmp_path / "hydm.sqlite3")
+    with conn:
+        conn.execute("INSERT INTO schema_migrations VALUES (?, 'future', 'now')", (SCHEMA_VERSION + 1,))
+    conn.close()
+    with pytest.raises(SchemaVersionError, match="newer"):
+        Store(tmp_path)
+
+
+def test_the_data_directory_is_created(tmp_path):
+    with Store(tmp_path / "a" / "b") as store:
+        assert store.path == tmp_path / "a" / "b" / "hydm.sqlite3"
+        assert store.path.exists()
+
+
+# --------------------------------------------------------------- concurrency
+def test_concurrent_writers_in_threads_lose_nothing(store):
+    per_thread, threads = 40, 4
+    errors: list[BaseException] = []
+    barrier = threading.Barrier(threads)
+
+    def work(t: int) -> None:
+        try:
+            barrier.wait()
+            for i in range(per_thread):
+                add_pose(store, f"t{t}-{i}")
+                store.list_poses(limit=5)
+        except BaseException as exc:  # pragma: no cover - reported below
+            errors.append(exc)
+
+    workers = [threading.Thread(target=work, args=(t,)) for t in range(threads)]
+    for w in workers:
+        w.start()
+    for w in workers:
+        w.join(timeout=30)
+    assert not errors
+    names = {r[0] for r in raw(store.path).execute("SELECT name FROM poses")}
+    assert names == {f"t{t}-{i}" for t in range(threads) for i in range(per_thread)}
+
+
+def writer(data_dir: Path, prefix: str, count: int) -> subprocess.Popen:
+    return subprocess.Popen(
+        [sys.executable, "-m", "tests.store.writer", str(data_dir), prefix, str(count)],
+        cwd=ROOT,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+
+
+def test_concurrent_writers_in_two_processes_lose_nothing(tmp_path):
+    Store(tmp_path).close()  # migrate once, so the two processes race on writes only
+    procs = [writer(tmp_path, prefix, 60) for prefix in ("a", "b")]
+    outputs = [p.communicate(timeout=60) for p in procs]
+    for proc, (_, err) in zip(procs, outputs, strict=True):
+        assert proc.returncode == 0, err
+    acknowledged = {int(line) for out, _ in outputs for line in out.split()}
+    assert len(acknowledged) == 120
+    with Store(tmp_path) as store:
+        page = store.list_poses(limit=1000)
+        assert page.total == 120
+        assert {p.id for p in page.items} == acknowledged
+        assert {p.name for p in page.items} == {f"{x}-{i}" for x in "ab" for i in range(60)}
+
+
+def test_kill_9_during_a_burst_leaves_a_valid_database_with_every_acknowledged_write(tmp_path):
+    proc = writer(tmp_path, "burst", 0)
+    acknowledged: list[int] = []
+    deadline = time.monotonic() + 8.0
+    assert proc.stdout is not None
+    while len(acknowledged) < 150 and time.monotonic() < deadline:
+        line = proc.stdout.readline()
+        if not line:
+            break
+        acknowledged.append(int(line))
+    os.kill(proc.pid, signal.SIGKILL)  # mid-burst: the writer is committing as fast as it can
+    proc.wait(timeout=10)
+    assert proc.returncode == -signal.SIGKILL
+    # Ids printed after the last one we read were also acknowledged: collect them too.
+    acknowledged += [int(line) for line in proc.stdout.read().split()]
+    assert len(acknowledged) >= 20, proc.stderr.read() if proc.stderr else ""
+    with Store(tmp_path) as store:
+        assert store.integrity_check() == "ok"
+        total = store.list_poses(limit=1).total
+    stored = {r[0] for r in raw(tmp_path / "hydm.sqlite3").execute("SELECT id FROM poses")}
+    assert set(acknowledged) <= stored
+    # At most the one write in flight at the kill can be present without an acknowledgement.
+    assert total - len(acknowledged) in (0, 1)

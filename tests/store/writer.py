@@ -1,0 +1,28 @@
+"""Helper process for the store tests: create poses in a burst, print each id once committed.
+
+Usage: ``python -m tests.store.writer DATA_DIR PREFIX COUNT`` (COUNT 0: until killed).
+"""
+
+from __future__ import annotations
+
+import sys
+
+from app.store import Store
+
+
+def main() -> None:
+    data_dir, prefix, count = sys.argv[1], sys.argv[2], int(sys.argv[3])
+    store = Store(data_dir)
+    i = 0
+    while count == 0 or i < count:
+        record = store.create_pose(
+            f"{prefix}-{i}", (1000.0 + i, 0.0, 500.0), (0.0, 90.0, 0.0), (0, 60, -60, 10, -90, i % 360), "x" * 2000
+        )
+        # Printed only after create_pose returned, i.e. after COMMIT: an acknowledged write.
+        print(record.id, flush=True)
+        i += 1
+    store.close()
+
+
+if __name__ == "__main__":
+    main()
