@@ -212,6 +212,9 @@ def test_scalar_path_agrees_with_batch_path_on_random_poses_reachable_or_not(tar
 def test_scalar_path_agrees_with_batch_path_on_poses_of_the_arm_with_any_seed(q, seed, robot):
     # Away from full stretch and the wrist singularity (see the dedicated tests below).
     assume(abs(math.sin(q[2])) > 1e-6 and abs(math.sin(q[4])) > 1e-3)
+    # theta6 of the wrist-flipped branches is theta6 + pi: seed6 = q6 or q6 + pi is an exact tie between two
+    # 2 pi-equivalents, a case of its own below.
+    assume(abs(math.sin(q[5] - seed[5])) > 1e-6)
     target = fk_ref(robot, q)
     assert_same_result(robot.ik(target, seed=seed), solve_one_reference(robot, target, seed=seed))
 
@@ -241,6 +244,13 @@ def test_scalar_path_agrees_with_batch_path_at_full_stretch(robot):
     q = np.radians([10.0, 30.0, 0.0, 20.0, -70.0, 40.0])
     target = fk_ref(robot, q)
     assert_same_result(robot.ik(target, seed=np.zeros(6)), solve_one_reference(robot, target, seed=np.zeros(6)))
+
+
+def test_scalar_and_batch_paths_break_a_theta6_tie_the_same_way():
+    # The seed is the pose's own joints: the flipped branches' theta6 = q6 + pi is exactly pi from seed6.
+    q = np.array([0.0, -1.88706022, -0.93472829, -1.88706022, 1.82932094, 1.82932094])
+    target = fk_ref(WIDE, q)
+    assert_same_result(WIDE.ik(target, seed=q), solve_one_reference(WIDE, target, seed=q))
 
 
 @pytest.mark.parametrize("batch", [(), (1,), (3, 1, 2), (0,)])
