@@ -34,6 +34,7 @@ from ._trajectory import TrajectoryError as TrajectoryError
 from ._trajectory import TrajectoryOptions as TrajectoryOptions
 from ._trajectory import plan_trajectory as plan_trajectory
 from ._trajectory import slerp_quaternion_wxyz as slerp_quaternion_wxyz
+from ._urdf import robot_to_urdf as robot_to_urdf
 from ._verify import VerificationReport as VerificationReport
 from ._verify import verify as verify
 

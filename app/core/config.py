@@ -22,6 +22,10 @@ class Settings(BaseSettings):
     port: int = Field(8000, ge=0, le=65535, description="API TCP port.")
     viewer_host: str = Field("127.0.0.1", description="Viewer bind address. Default loopback only.")
     viewer_port: int = Field(8080, ge=0, le=65535, description="Viewer TCP port.")
+    viewer_url: str | None = Field(
+        None,
+        description="Public URL of the viewer, linked from the API's landing page; default http://<viewer_host>:<viewer_port>/.",
+    )
     robot_file: Path | None = Field(None, description="Robot description TOML; default: the shipped illustrative file.")
     data_dir: Path = Field(Path("data"), description="Directory of the SQLite store (poses and plans).")
     max_batch: int = Field(10_000, ge=1, le=1_000_000, description="Largest batch accepted by /v1/*/batch [items].")
@@ -53,6 +57,14 @@ class Settings(BaseSettings):
         if level not in {"debug", "info", "warning", "error", "critical"}:
             raise ValueError("log_level must be one of debug, info, warning, error, critical")
         return level
+
+    @property
+    def viewer_link(self) -> str:
+        """The viewer's URL as clients should open it (``viewer_url`` or one built from host and port)."""
+        if self.viewer_url:
+            return self.viewer_url
+        host = "127.0.0.1" if self.viewer_host in ("0.0.0.0", "::", "") else self.viewer_host
+        return f"http://{host}:{self.viewer_port}/"
 
     def load_robot(self):
         """The robot model these settings name (the default file when ``robot_file`` is unset)."""

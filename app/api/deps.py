@@ -1,0 +1,54 @@
+"""Dependencies of the routers, as ``Annotated`` aliases (``robot: RobotDep``)."""
+
+from __future__ import annotations
+
+from typing import Annotated
+
+from fastapi import Depends, Request
+from starlette.exceptions import HTTPException as StarletteHTTPException
+
+from app.core.config import Settings
+from app.core.errors import ProblemError
+from hydm_core import Robot
+
+
+def get_settings(request: Request) -> Settings:
+    """The settings the app was built with."""
+    return request.app.state.settings
+
+
+def get_robot(request: Request) -> Robot:
+    """The robot model loaded at start-up; 503 until it is."""
+    robot = getattr(request.app.state, "robot", None)
+    if robot is None:
+        raise ProblemError(503, "The robot model is not loaded yet")
+    return robot
+
+
+SettingsDep = Annotated[Settings, Depends(get_settings)]
+RobotDep = Annotated[Robot, Depends(get_robot)]
+
+
+async def require_json(request: Request) -> None:
+    """415 unless the body is ``application/json`` (or ``application/*+json``).
+
+    A request without any body passes, so that validation reports the missing body (422).
+    Runs after routing, so 404/405 still come first.
+    """
+    content_type = request.headers.get("content-type")
+    if (
+        content_type is None
+        and request.headers.get("content-length") in (None, "0")
+        and "chunked" not in request.headers.get("transfer-encoding", "")
+    ):
+        return
+    media_type = (content_type or "").split(";", 1)[0].strip().lower()
+    is_json = media_type == "application/json" or (
+        media_type.startswith("application/") and media_type.endswith("+json")
+    )
+    if not is_json:
+        raise StarletteHTTPException(415, "Content-Type must be application/json")
+
+
+JSON_BODY = [Depends(require_json)]
+"""``dependencies=`` of every route that takes a JSON body."""

@@ -1,0 +1,25 @@
+"""Liveness and readiness probes."""
+
+from __future__ import annotations
+
+from fastapi import APIRouter, Request
+
+from app.core.errors import ProblemError, problem_responses
+from app.schemas import Health
+
+router = APIRouter(tags=["health"])
+
+
+@router.get("/healthz", summary="The process is alive")
+async def healthz() -> Health:
+    """Always ``{"status": "ok"}`` while the process serves requests."""
+    return Health(status="ok")
+
+
+@router.get("/readyz", summary="The robot model is loaded", responses=problem_responses(503))
+async def readyz(request: Request) -> Health:
+    """``{"status": "ready"}`` once the robot model is loaded, 503 before."""
+    robot = getattr(request.app.state, "robot", None)
+    if robot is None:
+        raise ProblemError(503, "The robot model is not loaded yet")
+    return Health(status="ready", robot=robot.name)

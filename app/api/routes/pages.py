@@ -1,0 +1,90 @@
+"""Human-facing pages: the landing page (from ``static/``) and the offline API docs.
+
+The docs use the Swagger UI and ReDoc files shipped in the ``fastapi-offline``
+wheel, served from ``/docs-assets``: no CDN, the machine by a power line may have
+no internet.
+"""
+
+from __future__ import annotations
+
+import html
+import importlib.resources
+from pathlib import Path
+from string import Template
+
+import numpy as np
+from fastapi import APIRouter, Request
+from fastapi.openapi.docs import get_redoc_html, get_swagger_ui_html
+from fastapi.responses import HTMLResponse
+
+import hydm_core
+
+STATIC_DIR = Path(__file__).resolve().parents[3] / "static"
+"""The project's ``static/`` folder (landing page and its stylesheet)."""
+DOCS_ASSETS_DIR = Path(str(importlib.resources.files("fastapi_offline") / "static"))
+"""swagger-ui-bundle.js, swagger-ui.css, redoc.standalone.js, favicon.png."""
+
+router = APIRouter(include_in_schema=False)
+
+
+def _root(request: Request) -> str:
+    return request.scope.get("root_path", "").rstrip("/")
+
+
+@router.get("/", response_class=HTMLResponse)
+async def landing(request: Request) -> HTMLResponse:
+    """What the service is, the robot model, health, and links to the docs and the viewer."""
+    robot = getattr(request.app.state, "robot", None)
+    settings = request.app.state.settings
+    rows = []
+    if robot is not None:
+        dh = robot.dh_table
+        limits = np.degrees(robot.limits_rad)
+        for i in range(6):
+            cells = [
+                str(i + 1),
+                f"{dh[i, 0]:g}",
+                f"{np.degrees(dh[i, 1]):g}",
+                f"{dh[i, 2]:g}",
+                f"{np.degrees(dh[i, 3]):g}",
+                f"[{limits[i, 0]:g}, {limits[i, 1]:g}]",
+                "yes" if robot.continuous[i] else "no",
+            ]
+            rows.append("<tr>" + "".join(f"<td>{html.escape(c)}</td>" for c in cells) + "</tr>")
+    source = "" if robot is None else ("the default robot file" if robot.source == "default" else "a user file")
+    page = Template((STATIC_DIR / "index.html").read_text(encoding="utf-8")).safe_substitute(
+        root=html.escape(_root(request)),
+        status="ready" if robot is not None else "starting (robot model not loaded)",
+        status_class="ok" if robot is not None else "down",
+        version=html.escape(hydm_core.__version__),
+        viewer_url=html.escape(settings.viewer_link),
+        robot_name=html.escape(robot.name if robot is not None else "(not loaded)"),
+        robot_source=html.escape(source),
+        rows="\n".join(rows),
+    )
+    return HTMLResponse(page)
+
+
+@router.get("/docs")
+async def swagger_ui(request: Request) -> HTMLResponse:
+    root = _root(request)
+    return get_swagger_ui_html(
+        openapi_url=f"{root}{request.app.openapi_url}",
+        title="HydM API - Swagger UI",
+        swagger_js_url=f"{root}/docs-assets/swagger-ui-bundle.js",
+        swagger_css_url=f"{root}/docs-assets/swagger-ui.css",
+        swagger_favicon_url=f"{root}/docs-assets/favicon.png",
+        oauth2_redirect_url=None,
+    )
+
+
+@router.get("/redoc")
+async def redoc(request: Request) -> HTMLResponse:
+    root = _root(request)
+    return get_redoc_html(
+        openapi_url=f"{root}{request.app.openapi_url}",
+        title="HydM API - ReDoc",
+        redoc_js_url=f"{root}/docs-assets/redoc.standalone.js",
+        redoc_favicon_url=f"{root}/docs-assets/favicon.png",
+        with_google_fonts=False,
+    )

@@ -1,0 +1,280 @@
+"""Maintenance plans: ``/v1/plans`` CRUD and ``POST /v1/plans/{id}/trajectory``.
+
+The trajectory route turns the plan's steps into :class:`hydm_core.PlanStep` values
+(each saved pose with its saved joints) and calls :func:`hydm_core.plan_trajectory`;
+no kinematics here. ``Accept: text/csv`` gives the samples as CSV. A refused plan is a
+422 problem whose ``refusal`` member names the step, point and reason.
+"""
+
+from __future__ import annotations
+
+import io
+from typing import Any
+
+import numpy as np
+from fastapi import APIRouter, Request, Response
+from fastapi.responses import JSONResponse
+
+from app.api.deps import JSON_BODY, RobotDep
+from app.api.routes.poses import Limit, Offset, StoreDep, store_errors
+from app.core.errors import PROBLEM_JSON, PROBLEM_TYPE_PREFIX, field_problem, problem_responses
+from app.schemas_plans import PlanCreate, PlanOut, PlanPage, TrajectoryRequest, TrajectoryResponse
+from app.store import PlanRecord, PlanStepInput, PoseRecord
+from hydm_core import (
+    HydmError,
+    PlanStep,
+    Trajectory,
+    TrajectoryError,
+    TrajectoryOptions,
+    euler_zyz_to_matrix,
+    make_transform,
+    plan_trajectory,
+)
+
+router = APIRouter(prefix="/v1/plans", tags=["plans"])
+
+CSV_COLUMNS = (
+    "t_s",
+    *(f"j{i}_deg" for i in range(1, 7)),
+    "x_mm",
+    "y_mm",
+    "z_mm",
+    "alpha_deg",
+    "beta_deg",
+    "gamma_deg",
+    "step",
+)
+"""Header of the CSV export, one row per sample."""
+
+
+def plan_out(record: PlanRecord) -> dict[str, Any]:
+    """A store record as the API's :class:`PlanOut` body."""
+    return {
+        "id": record.id,
+        "name": record.name,
+        "note": record.note,
+        "steps": [
+            {
+                "position": s.position,
+                "pose_id": s.pose_id,
+                "pose_name": s.pose_name,
+                "motion": s.motion,
+                "speed": s.speed,
+                "tcp_speed_mm_s": s.tcp_speed_mm_s,
+            }
+            for s in record.steps
+        ],
+        "created_at": record.created_at,
+        "updated_at": record.updated_at,
+    }
+
+
+def _steps(body: PlanCreate) -> list[PlanStepInput]:
+    return [PlanStepInput(s.pose_id, s.motion, s.speed, s.tcp_speed_mm_s) for s in body.steps]
+
+
+@router.post(
+    "", status_code=201, summary="Save a plan", dependencies=JSON_BODY, responses=problem_responses(409, 415, 422)
+)
+def create_plan(body: PlanCreate, store: StoreDep, response: Response) -> PlanOut:
+    """Save a named plan; 409 if the name is taken, 422 if a step names an unknown pose."""
+    with store_errors():
+        record = store.create_plan(body.name, _steps(body), note=body.note)
+    response.headers["Location"] = f"/v1/plans/{record.id}"
+    return PlanOut.model_validate(plan_out(record))
+
+
+@router.get("", summary="List plans")
+def list_plans(store: StoreDep, limit: Limit = 100, offset: Offset = 0) -> PlanPage:
+    """Plans in id order: ``{"items": [...], "total": n}``."""
+    with store_errors():
+        page = store.list_plans(limit=limit, offset=offset)
+    return PlanPage.model_validate({"items": [plan_out(p) for p in page.items], "total": page.total})
+
+
+@router.get("/{plan_id}", summary="One plan", responses=problem_responses(404))
+def get_plan(plan_id: int, store: StoreDep) -> PlanOut:
+    """The plan with this id and its steps; 404 if there is none."""
+    with store_errors():
+        return PlanOut.model_validate(plan_out(store.get_plan(plan_id)))
+
+
+@router.put(
+    "/{plan_id}",
+    summary="Replace a plan",
+    dependencies=JSON_BODY,
+    responses=problem_responses(404, 409, 415, 422),
+)
+def replace_plan(plan_id: int, body: PlanCreate, store: StoreDep) -> PlanOut:
+    """Replace name, steps and note in one transaction."""
+    with store_errors():
+        record = store.update_plan(plan_id, name=body.name, note=body.note, steps=_steps(body))
+    return PlanOut.model_validate(plan_out(record))
+
+
+@router.delete("/{plan_id}", status_code=204, summary="Delete a plan", responses=problem_responses(404))
+def delete_plan(plan_id: int, store: StoreDep) -> Response:
+    """Delete the plan (its poses stay)."""
+    with store_errors():
+        store.delete_plan(plan_id)
+    return Response(status_code=204)
+
+
+# ------------------------------------------------------------------ trajectory
+def _core_steps(plan: PlanRecord, poses: tuple[PoseRecord, ...]) -> list[PlanStep]:
+    steps = []
+    for step, pose in zip(plan.steps, poses, strict=True):
+        T = make_transform(euler_zyz_to_matrix(np.radians(pose.euler_zyz_deg)), np.asarray(pose.position_mm))
+        steps.append(
+            PlanStep(
+                T,
+                step.motion,  # type: ignore[arg-type]
+                joints_rad=np.radians(pose.joints_deg),
+                speed=1.0 if step.speed is None else step.speed,
+                tcp_speed_mm_s=step.tcp_speed_mm_s,
+            )
+        )
+    return steps
+
+
+def _refusal(exc: TrajectoryError, plan: PlanRecord) -> JSONResponse:
+    step = plan.steps[exc.step]
+    position = exc.position_mm
+    euler = exc.euler_zyz_deg
+    refusal = {
+        "step": exc.step,
+        "pose_id": step.pose_id,
+        "pose_name": step.pose_name,
+        "point": exc.point,
+        "reason": exc.reason,
+        "message": exc.detail,
+        "position_mm": None if position is None else list(position),
+        "euler_zyz_deg": None if euler is None else list(euler),
+    }
+    where = f"step {exc.step} ({step.pose_name!r})" + ("" if exc.point is None else f", point {exc.point}")
+    body = {
+        "type": PROBLEM_TYPE_PREFIX + "trajectory-refused",
+        "title": "Unprocessable Content",
+        "status": 422,
+        "detail": f"{where}: {exc.reason}: {exc.detail}",
+        "refusal": refusal,
+    }
+    return JSONResponse(body, status_code=422, media_type=PROBLEM_JSON)
+
+
+def _wants_csv(request: Request) -> bool:
+    accept = request.headers.get("accept", "")
+    types = [part.split(";", 1)[0].strip().lower() for part in accept.split(",")]
+    return "text/csv" in types and "application/json" not in types[: types.index("text/csv")]
+
+
+def _csv(trajectory: Trajectory) -> str:
+    table = np.column_stack(
+        [
+            trajectory.t_s,
+            np.degrees(trajectory.joints_rad),
+            trajectory.position_mm,
+            np.degrees(trajectory.euler_zyz_rad),
+        ]
+    )
+    out = io.StringIO()
+    out.write(",".join(CSV_COLUMNS) + "\n")
+    for row, step in zip(table.tolist(), trajectory.step.tolist(), strict=True):
+        out.write(",".join(repr(v) for v in row) + f",{step}\n")
+    return out.getvalue()
+
+
+def _json(trajectory: Trajectory, plan: PlanRecord) -> dict[str, Any]:
+    joints = np.degrees(trajectory.joints_rad).tolist()
+    euler = np.degrees(trajectory.euler_zyz_rad).tolist()
+    samples = [
+        {"t_s": t, "joints_deg": q, "position_mm": p, "euler_zyz_deg": e, "step": s}
+        for t, q, p, e, s in zip(
+            trajectory.t_s.tolist(),
+            joints,
+            trajectory.position_mm.tolist(),
+            euler,
+            trajectory.step.tolist(),
+            strict=True,
+        )
+    ]
+    segments = [
+        {
+            "step": seg.step,
+            "pose_id": plan.steps[seg.step].pose_id,
+            "pose_name": plan.steps[seg.step].pose_name,
+            "motion": seg.motion,
+            "start_sample": seg.start_sample,
+            "end_sample": seg.end_sample,
+            "t_start_s": seg.t_start_s,
+            "duration_s": seg.duration_s,
+            "path_length_mm": seg.path_length_mm,
+            "ik_points": seg.ik_points,
+        }
+        for seg in trajectory.segments
+    ]
+    return {
+        "plan_id": plan.id,
+        "rate_hz": trajectory.rate_hz,
+        "duration_s": trajectory.duration_s,
+        "path_length_mm": trajectory.path_length_mm,
+        "waypoint_samples": list(trajectory.waypoint_samples),
+        "segments": segments,
+        "samples": samples,
+    }
+
+
+@router.post(
+    "/{plan_id}/trajectory",
+    summary="The plan's trajectory (JSON, or CSV with Accept: text/csv)",
+    dependencies=JSON_BODY,
+    response_model=TrajectoryResponse,
+    responses={
+        200: {"content": {"text/csv": {"schema": {"type": "string"}}}, "description": "Samples and totals"},
+        **problem_responses(404, 415, 422),
+    },
+)
+def plan_trajectory_route(
+    plan_id: int, robot: RobotDep, store: StoreDep, request: Request, body: TrajectoryRequest | None = None
+) -> Response:
+    """Sample the plan at ``rate_hz`` through every step's pose.
+
+    ``joint`` steps move in joint space (quintic profile, joint velocity and
+    acceleration limits of the robot file); ``linear`` steps keep the TCP on the
+    straight line (IK every ``linear_step_mm`` / ``linear_step_deg``, branch
+    continuity). A refused plan is a 422 with a ``refusal`` member
+    (step, point, reason, message, pose). An empty plan is a 422.
+    """
+    body = body or TrajectoryRequest()
+    with store_errors():
+        plan, poses = store.get_plan_with_poses(plan_id)
+    if not plan.steps:
+        body_422 = {
+            "type": PROBLEM_TYPE_PREFIX + "empty-plan",
+            "title": "Unprocessable Content",
+            "status": 422,
+            "detail": f"plan {plan.id} has no steps",
+        }
+        return JSONResponse(body_422, status_code=422, media_type=PROBLEM_JSON)
+    options = TrajectoryOptions(
+        rate_hz=body.rate_hz,
+        linear_step_mm=body.linear_step_mm,
+        linear_step_deg=body.linear_step_deg,
+        max_joint_step_deg=body.max_joint_step_deg,
+    )
+    start = None if body.start_joints_deg is None else np.radians(body.start_joints_deg)
+    try:
+        trajectory = plan_trajectory(robot, _core_steps(plan, poses), start_joints_rad=start, options=options)
+    except TrajectoryError as exc:
+        return _refusal(exc, plan)
+    except HydmError as exc:  # the only other input the core checks: the start joints
+        raise field_problem(["body", "start_joints_deg"], str(exc), "invalid_input") from None
+    if _wants_csv(request):
+        filename = f"plan-{plan.id}-trajectory.csv"
+        return Response(
+            _csv(trajectory),
+            media_type="text/csv; charset=utf-8",
+            headers={"Content-Disposition": f'attachment; filename="{filename}"'},
+        )
+    # Built as plain lists (thousands of samples): no per-sample model validation.
+    return JSONResponse(_json(trajectory, plan))

@@ -1,0 +1,64 @@
+"""The robot model: its DH table, limits, tool and base, and the same model as URDF."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+from fastapi import APIRouter, Response
+
+from app.api.convert import transform_out
+from app.api.deps import RobotDep
+from app.schemas import RobotResponse
+from hydm_core import robot_to_urdf
+
+router = APIRouter(prefix="/v1/robot", tags=["robot"])
+
+CONVENTION = "modified DH (Craig): T_{i-1,i} = RotX(alpha_{i-1}) TransX(a_{i-1}) RotZ(theta_i) TransZ(d_i)"
+
+
+@router.get("", summary="The robot model")
+async def get_robot(robot: RobotDep) -> RobotResponse:
+    """The modified DH table (paper, Table 1) with this arm's lengths, the limits, tool and base."""
+    dh = robot.dh_table
+    limits = np.degrees(robot.limits_rad).tolist()
+    velocity = np.degrees(robot.max_velocity_rad_s).tolist()
+    acceleration = np.degrees(robot.max_acceleration_rad_s2).tolist()
+    links = [
+        {
+            "joint": i + 1,
+            "a_mm": float(dh[i, 0]),
+            "alpha_deg": float(np.degrees(dh[i, 1])),
+            "d_mm": float(dh[i, 2]),
+            "theta_offset_deg": float(np.degrees(dh[i, 3])),
+            "limits_deg": limits[i],
+            "continuous": robot.continuous[i],
+            "max_velocity_deg_s": velocity[i],
+            "max_acceleration_deg_s2": acceleration[i],
+        }
+        for i in range(6)
+    ]
+    is_default = robot.source in ("default", "parameters")
+    return RobotResponse.model_validate(
+        {
+            "name": robot.name,
+            "source": "default" if is_default else "file",
+            "file": None if is_default else Path(robot.source).name,
+            "convention": CONVENTION,
+            "links": links,
+            "tool": transform_out(robot.T_flange_tool),
+            "base": transform_out(robot.T_world_base),
+            "reach_mm": robot.reach_mm,
+        }
+    )
+
+
+@router.get(
+    "/urdf",
+    summary="The robot model as URDF",
+    response_class=Response,
+    responses={200: {"description": "URDF document (metres, radians)", "content": {"application/xml": {}}}},
+)
+async def get_urdf(robot: RobotDep) -> Response:
+    """The same arm as URDF, for ROS tools (RViz, MoveIt, pinocchio). Units: metres and radians, as URDF requires."""
+    return Response(robot_to_urdf(robot), media_type="application/xml")

@@ -1,0 +1,49 @@
+"""The paper's §3.5 verification, as ``hydm verify`` runs it."""
+
+from __future__ import annotations
+
+import math
+
+from fastapi import APIRouter
+
+from app.api.deps import JSON_BODY, RobotDep, SettingsDep
+from app.core.errors import field_problem, problem_responses
+from app.schemas import VerifyRequest, VerifyResponse
+from hydm_core import verify as run_verification
+
+router = APIRouter(prefix="/v1", tags=["verify"], responses=problem_responses(400, 413, 415, 422))
+
+
+def _finite(value: float) -> float | None:
+    return value if math.isfinite(value) else None
+
+
+@router.post("/verify", summary="Random joints -> FK -> IK -> compare", dependencies=JSON_BODY)
+def verify(request: VerifyRequest, robot: RobotDep, settings: SettingsDep) -> VerifyResponse:
+    """Run the check on ``samples`` random joint vectors inside the limits; the same figures as ``hydm verify``.
+
+    A sync route on purpose: it runs in the thread pool (up to about a second of CPU), not on the event loop.
+    """
+    if request.samples > settings.max_verify_samples:
+        raise field_problem(
+            ("body", "samples"),
+            f"at most {settings.max_verify_samples} samples (HYDM_MAX_VERIFY_SAMPLES), got {request.samples}",
+            "less_than_equal",
+        )
+    report = run_verification(robot, samples=request.samples, seed=request.seed)
+    return VerifyResponse(
+        robot=robot.name,
+        samples=report.samples,
+        seed=report.seed,
+        failures=report.failures,
+        unreachable=report.unreachable,
+        max_joint_error_rad=report.max_joint_error_rad,
+        mean_joint_error_rad=_finite(report.mean_joint_error_rad),
+        max_position_residual_mm=report.max_position_residual_mm,
+        max_orientation_residual_deg=report.max_orientation_residual_deg,
+        paper_solver_max_joint_error_rad=report.paper_solver_max_joint_error_rad,
+        paper_solver_failures=report.paper_solver_failures,
+        elapsed_s=report.elapsed_s,
+        poses_per_s=_finite(report.poses_per_s),
+        report=report.as_text(),
+    )

@@ -1,0 +1,185 @@
+"""RFC 9457 problem details: the one place where errors become HTTP responses.
+
+Every error answer is ``application/problem+json`` with ``type``, ``title``,
+``status`` and ``detail``; validation errors add ``errors: [{loc, msg, type}]``,
+one entry per offending field (``loc`` is its path, e.g. ``["body", "pose",
+"rotation_matrix"]``). Core errors (:class:`hydm_core.HydmError`) are 422s; their
+messages name the bad value and are safe to show. Nothing else reaches a client:
+unexpected exceptions become a bare 500 with no stack trace or internal text.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Iterable, Iterator, Sequence
+from contextlib import contextmanager
+from typing import Any
+
+from fastapi import FastAPI, Request
+from fastapi.exceptions import RequestValidationError, ResponseValidationError
+from fastapi.responses import JSONResponse
+from pydantic import BaseModel, Field
+from starlette.exceptions import HTTPException as StarletteHTTPException
+
+from hydm_core import HydmError, NotARotationError
+
+log = logging.getLogger("hydm.api")
+
+PROBLEM_JSON = "application/problem+json"
+PROBLEM_TYPE_PREFIX = "urn:hydm:problem:"
+
+TITLES = {
+    400: "Bad Request",
+    404: "Not Found",
+    405: "Method Not Allowed",
+    406: "Not Acceptable",
+    413: "Content Too Large",
+    415: "Unsupported Media Type",
+    422: "Unprocessable Content",
+    500: "Internal Server Error",
+    503: "Service Unavailable",
+}
+
+
+class FieldError(BaseModel):
+    """One offending field of a request."""
+
+    loc: list[str | int] = Field(description='Path of the field, e.g. ["body", "joints_deg", 0].')
+    msg: str = Field(description="What is wrong with it.")
+    type: str = Field(description="Stable error type, e.g. finite_number, too_short, not_a_rotation.")
+    deviation: float | None = Field(None, description="For not_a_rotation: how far off the input is [-].")
+
+
+class Problem(BaseModel):
+    """RFC 9457 problem details."""
+
+    type: str = Field("about:blank", description="URI of the problem type.", examples=["urn:hydm:problem:validation"])
+    title: str = Field(description="Short summary of the problem type.", examples=["Unprocessable Content"])
+    status: int = Field(description="HTTP status code.", examples=[422])
+    detail: str = Field(description="Explanation of this occurrence.", examples=["1 invalid field"])
+    errors: list[FieldError] | None = Field(None, description="Each offending field (validation errors only).")
+
+
+class ProblemError(Exception):
+    """Raise from route logic to answer with a problem; ``errors`` as in :class:`FieldError`."""
+
+    def __init__(
+        self,
+        status: int,
+        detail: str,
+        *,
+        title: str | None = None,
+        type_: str = "about:blank",
+        errors: Sequence[dict[str, Any]] | None = None,
+    ) -> None:
+        super().__init__(detail)
+        self.status = status
+        self.title = title or TITLES.get(status, "Error")
+        self.detail = detail
+        self.type = type_
+        self.errors = list(errors) if errors is not None else None
+
+
+def field_problem(loc: Sequence[str | int], msg: str, type_: str, **extra: Any) -> ProblemError:
+    """A 422 for one offending field."""
+    return ProblemError(
+        422,
+        f"{'.'.join(str(p) for p in loc[1:]) or loc[0]}: {msg}",
+        type_=PROBLEM_TYPE_PREFIX + "validation",
+        errors=[{"loc": list(loc), "msg": msg, "type": type_, **extra}],
+    )
+
+
+@contextmanager
+def core_errors(loc: Sequence[str | int]) -> Iterator[None]:
+    """Turn a :class:`hydm_core.HydmError` raised inside into a 422 naming the field ``loc``."""
+    try:
+        yield
+    except NotARotationError as exc:
+        raise field_problem(loc, str(exc), "not_a_rotation", deviation=_finite_or_none(exc.deviation)) from None
+    except HydmError as exc:
+        raise field_problem(loc, str(exc), "invalid_input") from None
+
+
+def _finite_or_none(value: float) -> float | None:
+    return value if value == value and abs(value) != float("inf") else None
+
+
+def problem_response(
+    status: int,
+    detail: str,
+    *,
+    title: str | None = None,
+    type_: str = "about:blank",
+    errors: Iterable[dict[str, Any]] | None = None,
+    headers: dict[str, str] | None = None,
+) -> JSONResponse:
+    """The problem+json response itself."""
+    body: dict[str, Any] = {"type": type_, "title": title or TITLES.get(status, "Error"), "status": status}
+    body["detail"] = detail
+    if errors is not None:
+        body["errors"] = list(errors)
+    return JSONResponse(body, status_code=status, media_type=PROBLEM_JSON, headers=headers)
+
+
+def clean_errors(errors: Iterable[Any]) -> list[dict[str, Any]]:
+    """pydantic errors reduced to loc/msg/type: never echo ``input`` (it may be NaN, huge or secret) or ``ctx``."""
+    return [
+        {
+            "loc": [p if isinstance(p, int) else str(p) for p in e.get("loc", ())],
+            "msg": str(e.get("msg", "")),
+            "type": str(e.get("type", "")),
+        }
+        for e in errors
+    ]
+
+
+def _count(n: int) -> str:
+    return f"{n} invalid field" + ("" if n == 1 else "s")
+
+
+def install_problem_handlers(app: FastAPI) -> None:
+    """Register every exception handler on ``app``."""
+
+    @app.exception_handler(RequestValidationError)
+    async def _validation(request: Request, exc: RequestValidationError) -> JSONResponse:
+        errors = clean_errors(exc.errors())
+        first = errors[0] if errors else None
+        detail = _count(len(errors))
+        if first is not None:
+            where = (".".join(str(p) for p in first["loc"][1:]) or str(first["loc"][0])) if first["loc"] else "body"
+            detail += f"; {where}: {first['msg']}"
+        return problem_response(422, detail, type_=PROBLEM_TYPE_PREFIX + "validation", errors=errors)
+
+    @app.exception_handler(StarletteHTTPException)  # also fastapi.HTTPException and the router's 404/405
+    async def _http(request: Request, exc: StarletteHTTPException) -> JSONResponse:
+        title = TITLES.get(exc.status_code, "HTTP Error")
+        detail = exc.detail if isinstance(exc.detail, str) else title
+        if exc.status_code == 400:  # FastAPI's "There was an error parsing the body"
+            detail = "The request body could not be parsed"
+        return problem_response(exc.status_code, detail, title=title, headers=getattr(exc, "headers", None))
+
+    @app.exception_handler(ProblemError)
+    async def _problem(request: Request, exc: ProblemError) -> JSONResponse:
+        return problem_response(exc.status, exc.detail, title=exc.title, type_=exc.type, errors=exc.errors)
+
+    @app.exception_handler(HydmError)
+    async def _core(request: Request, exc: HydmError) -> JSONResponse:
+        # A core error not wrapped by core_errors(): still the client's input, still a 422.
+        return problem_response(422, str(exc), type_=PROBLEM_TYPE_PREFIX + "invalid-input")
+
+    @app.exception_handler(ResponseValidationError)
+    async def _response_validation(request: Request, exc: ResponseValidationError) -> JSONResponse:
+        log.error("response validation failed: %s", clean_errors(exc.errors()))
+        return problem_response(500, "The server produced an invalid result")
+
+    @app.exception_handler(Exception)
+    async def _unhandled(request: Request, exc: Exception) -> JSONResponse:
+        log.exception("unhandled error")
+        return problem_response(500, "An unexpected error occurred")
+
+
+def problem_responses(*statuses: int) -> dict[int | str, dict[str, Any]]:
+    """OpenAPI ``responses`` entries declaring problem+json for ``statuses``."""
+    content = {PROBLEM_JSON: {"schema": {"$ref": "#/components/schemas/Problem"}}}
+    return {s: {"description": TITLES.get(s, "Error"), "model": Problem, "content": content} for s in statuses}

@@ -1,0 +1,490 @@
+"""Request and response models of the REST API (pydantic v2), v1 contract.
+
+Units are in every field name: lengths ``_mm``, angles ``_deg``. Every request model
+forbids unknown fields and every number is strict (no ``"1"`` or ``true`` for a
+number), finite (no NaN / Infinity / ``1e999``) and bounded to a physical range, so
+no client input can overflow the arithmetic behind it.
+
+Response values that can be undefined (a branch without a solution, an infinite
+condition number) are declared ``number | null`` and sent as ``null``: responses
+never contain NaN or Infinity.
+
+NB: no ``from __future__ import annotations`` here: FastAPI resolves these models at
+route decoration time.
+"""
+
+from typing import Annotated, Literal, NotRequired
+
+from pydantic import BaseModel, ConfigDict, Field, model_validator, with_config
+from pydantic_core import PydanticCustomError
+from typing_extensions import TypedDict
+
+from hydm_core import QUATERNION_NORM_TOLERANCE, ROTATION_TOLERANCE
+
+MAX_ABS_POSITION_MM = 1e6
+"""Largest accepted |coordinate| of a position [mm] (1 km: far beyond any reach)."""
+MAX_ABS_ANGLE_DEG = 1e4
+"""Largest accepted |angle| [deg] (about 28 turns)."""
+MAX_ABS_UNIT = 10.0
+"""Largest accepted |entry| of a quaternion or rotation matrix [-] (a rotation has |entry| <= 1)."""
+
+ORIENTATION_FIELDS = ("euler_zyz_deg", "quaternion_wxyz", "rotation_matrix")
+
+
+class StrictModel(BaseModel):
+    """Base of every request model: unknown fields are a 422, floats must be finite."""
+
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
+
+
+class ResponseModel(BaseModel):
+    """Base of every response model."""
+
+    model_config = ConfigDict(allow_inf_nan=False)
+
+
+# ------------------------------------------------------------------ input scalars
+Millimetre = Annotated[float, Field(strict=True, allow_inf_nan=False, ge=-MAX_ABS_POSITION_MM, le=MAX_ABS_POSITION_MM)]
+Degree = Annotated[float, Field(strict=True, allow_inf_nan=False, ge=-MAX_ABS_ANGLE_DEG, le=MAX_ABS_ANGLE_DEG)]
+UnitEntry = Annotated[float, Field(strict=True, allow_inf_nan=False, ge=-MAX_ABS_UNIT, le=MAX_ABS_UNIT)]
+
+JointsDeg = Annotated[
+    list[Degree],
+    Field(
+        min_length=6,
+        max_length=6,
+        description="Joint angles theta1..theta6 [deg], 6 numbers.",
+        examples=[[10.0, 60.0, -70.0, 10.0, -90.0, 30.0]],
+    ),
+]
+PositionMm = Annotated[
+    list[Millimetre],
+    Field(
+        min_length=3,
+        max_length=3,
+        description="Tool centre point position [x, y, z] in the world frame [mm].",
+        examples=[[1200.0, 150.0, 900.0]],
+    ),
+]
+EulerZyzDeg = Annotated[
+    list[Degree],
+    Field(
+        min_length=3,
+        max_length=3,
+        description="Intrinsic z-y-z Euler angles [alpha, beta, gamma] [deg]: R = Rz(alpha) Ry(beta) Rz(gamma), "
+        "the paper's posture (Eq. 37).",
+        examples=[[15.0, 120.0, -30.0]],
+    ),
+]
+QuaternionWxyz = Annotated[
+    list[UnitEntry],
+    Field(
+        min_length=4,
+        max_length=4,
+        description="Unit quaternion [w, x, y, z] [-]. Normalised when its norm is within "
+        f"{QUATERNION_NORM_TOLERANCE:g} of 1, otherwise rejected (422).",
+        examples=[[1.0, 0.0, 0.0, 0.0]],
+    ),
+]
+RotationMatrixRows = Annotated[
+    list[Annotated[list[UnitEntry], Field(min_length=3, max_length=3)]],
+    Field(
+        min_length=3,
+        max_length=3,
+        description="3x3 rotation matrix, as 3 rows [-]; must be orthonormal within "
+        f"{ROTATION_TOLERANCE:g} (max |R^T R - I|) with determinant +1.",
+        examples=[[[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]],
+    ),
+]
+
+
+# ------------------------------------------------------------------ requests
+class Pose(StrictModel):
+    """A target pose of the tool centre point in the world frame: a position and exactly one orientation."""
+
+    model_config = ConfigDict(
+        json_schema_extra={
+            "examples": [
+                {"position_mm": [1200.0, 150.0, 900.0], "euler_zyz_deg": [15.0, 120.0, -30.0]},
+                {"position_mm": [1200.0, 150.0, 900.0], "quaternion_wxyz": [0.0, 0.0, 1.0, 0.0]},
+            ]
+        }
+    )
+
+    position_mm: PositionMm
+    euler_zyz_deg: EulerZyzDeg | None = Field(
+        None, description="Orientation as intrinsic z-y-z Euler angles [deg]; give exactly one orientation."
+    )
+    quaternion_wxyz: QuaternionWxyz | None = Field(
+        None, description="Orientation as a unit quaternion [w, x, y, z]; give exactly one orientation."
+    )
+    rotation_matrix: RotationMatrixRows | None = Field(
+        None, description="Orientation as a 3x3 rotation matrix (rows); give exactly one orientation."
+    )
+
+    @model_validator(mode="after")
+    def _exactly_one_orientation(self) -> "Pose":
+        given = [name for name in ORIENTATION_FIELDS if getattr(self, name) is not None]
+        if len(given) != 1:
+            raise orientation_choice_error(given)
+        return self
+
+    @property
+    def orientation_field(self) -> str:
+        """Name of the orientation field that was given."""
+        return next(name for name in ORIENTATION_FIELDS if getattr(self, name) is not None)
+
+
+class FKRequest(StrictModel):
+    """Forward kinematics of one joint vector."""
+
+    model_config = ConfigDict(json_schema_extra={"examples": [{"joints_deg": [10.0, 60.0, -70.0, 10.0, -90.0, 30.0]}]})
+
+    joints_deg: JointsDeg
+    include_frames: bool = Field(
+        True, strict=True, description="Include every joint frame (for drawing the arm).", examples=[True]
+    )
+
+
+class FKBatchRequest(StrictModel):
+    """Forward kinematics of many joint vectors, answered by one vectorised core call."""
+
+    model_config = ConfigDict(
+        json_schema_extra={"examples": [{"joints_deg": [[0, 60, -70, 0, -90, 0], [10, 60, -70, 10, -90, 30]]}]}
+    )
+
+    joints_deg: list[JointsDeg] = Field(
+        min_length=1,
+        description="Joint vectors [deg], each of 6 numbers; at most HYDM_MAX_BATCH of them (413 beyond).",
+    )
+    include_frames: bool = Field(
+        False, strict=True, description="Include every joint frame in each result (large).", examples=[False]
+    )
+
+
+class IKRequest(StrictModel):
+    """Inverse kinematics of one pose."""
+
+    model_config = ConfigDict(
+        json_schema_extra={
+            "examples": [
+                {
+                    "pose": {"position_mm": [1200.0, 150.0, 900.0], "euler_zyz_deg": [15.0, 120.0, -30.0]},
+                    "seed_deg": [0.0, 60.0, -65.0, 10.0, -90.0, 0.0],
+                    "all_solutions": False,
+                }
+            ]
+        }
+    )
+
+    pose: Pose = Field(description="Target pose of the tool centre point in the world frame.")
+    seed_deg: JointsDeg | None = Field(
+        None,
+        description="Joints [deg] the chosen solution should be nearest to (and the turn of continuous joints); "
+        "default: the centre of the joint limits.",
+    )
+    all_solutions: bool = Field(
+        False, strict=True, description="Also return every one of the 8 IK branches.", examples=[False]
+    )
+
+
+def orientation_choice_error(given: list[str]) -> PydanticCustomError:
+    """The error of a pose with no or several orientations (shared by the model and the batch fast path)."""
+    return PydanticCustomError(
+        "orientation_choice",
+        "give exactly one orientation of euler_zyz_deg, quaternion_wxyz, rotation_matrix; got {got}",
+        {"got": ", ".join(given) if given else "none"},
+    )
+
+
+class IKBatchRequest(StrictModel):
+    """Inverse kinematics of many poses, answered by one vectorised core call."""
+
+    model_config = ConfigDict(
+        json_schema_extra={
+            "examples": [
+                {
+                    "poses": [
+                        {"position_mm": [1200.0, 150.0, 900.0], "euler_zyz_deg": [15.0, 120.0, -30.0]},
+                        {"position_mm": [5000.0, 0.0, 0.0], "quaternion_wxyz": [1.0, 0.0, 0.0, 0.0]},
+                    ]
+                }
+            ]
+        }
+    )
+
+    poses: list[Pose] = Field(min_length=1, description="Target poses; at most HYDM_MAX_BATCH of them (413 beyond).")
+    seed_deg: JointsDeg | None = Field(
+        None, description="One seed [deg] for every pose; default: the centre of the joint limits."
+    )
+    all_solutions: bool = Field(
+        False, strict=True, description="Also return every one of the 8 IK branches of each pose.", examples=[False]
+    )
+
+
+# ------------------------------------------------------------------ batch fast path
+# The same JSON shapes as FKBatchRequest / IKBatchRequest (which OpenAPI documents),
+# as TypedDicts without Python validators: pydantic validates 10,000 poses in about a
+# third of the time. The one rule they cannot express (exactly one orientation) is
+# checked by the route, with the same error. tests/api/test_schemas.py keeps them in step.
+_LEAN = ConfigDict(extra="forbid", allow_inf_nan=False)
+
+
+@with_config(_LEAN)
+class LeanPose(TypedDict):
+    position_mm: PositionMm
+    euler_zyz_deg: NotRequired[EulerZyzDeg | None]
+    quaternion_wxyz: NotRequired[QuaternionWxyz | None]
+    rotation_matrix: NotRequired[RotationMatrixRows | None]
+
+
+@with_config(_LEAN)
+class LeanIKBatchRequest(TypedDict):
+    poses: Annotated[list[LeanPose], Field(min_length=1)]
+    seed_deg: NotRequired[JointsDeg | None]
+    all_solutions: NotRequired[Annotated[bool, Field(strict=True)]]
+
+
+@with_config(_LEAN)
+class LeanFKBatchRequest(TypedDict):
+    joints_deg: Annotated[list[JointsDeg], Field(min_length=1)]
+    include_frames: NotRequired[Annotated[bool, Field(strict=True)]]
+
+
+class JacobianRequest(StrictModel):
+    """Jacobian and singularity measures at one joint vector."""
+
+    model_config = ConfigDict(json_schema_extra={"examples": [{"joints_deg": [10.0, 60.0, -70.0, 10.0, -90.0, 30.0]}]})
+
+    joints_deg: JointsDeg
+
+
+class VerifyRequest(StrictModel):
+    """The paper's §3.5 check: random joints inside the limits -> FK -> IK -> compare."""
+
+    model_config = ConfigDict(json_schema_extra={"examples": [{"samples": 10000, "seed": 0}]})
+
+    samples: int = Field(
+        10_000,
+        strict=True,
+        ge=1,
+        description="Number of random joint vectors [-]; at most HYDM_MAX_VERIFY_SAMPLES (422 beyond).",
+        examples=[10000],
+    )
+    seed: int = Field(0, strict=True, ge=0, le=2**63 - 1, description="Seed of the random generator [-].", examples=[0])
+
+
+# ------------------------------------------------------------------ responses
+Row3 = Annotated[list[float], Field(min_length=3, max_length=3)]
+Row4 = Annotated[list[float], Field(min_length=4, max_length=4)]
+
+
+class PoseOut(ResponseModel):
+    """A pose in every representation. The orientation fields describe the same rotation."""
+
+    position_mm: Row3 = Field(description="Position [x, y, z] [mm].", examples=[[1200.0, 150.0, 900.0]])
+    euler_zyz_deg: Row3 = Field(
+        description="Intrinsic z-y-z Euler angles [alpha, beta, gamma] [deg]; beta in [0, 180], alpha and gamma in "
+        "(-180, 180]; at gimbal lock (beta 0 or 180) alpha is 0.",
+        examples=[[15.0, 120.0, -30.0]],
+    )
+    quaternion_wxyz: Row4 = Field(
+        description="Unit quaternion [w, x, y, z] [-], with w >= 0.", examples=[[0.5, 0.5, 0.5, 0.5]]
+    )
+    rotation_matrix: list[Row3] = Field(
+        min_length=3,
+        max_length=3,
+        description="3x3 rotation matrix, rows [-].",
+        examples=[[[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]],
+    )
+    matrix: list[Row4] = Field(
+        min_length=4,
+        max_length=4,
+        description="4x4 homogeneous transform, rows; translation in [mm].",
+        examples=[[[1.0, 0.0, 0.0, 1200.0], [0.0, 1.0, 0.0, 150.0], [0.0, 0.0, 1.0, 900.0], [0.0, 0.0, 0.0, 1.0]]],
+    )
+
+
+class Frame(ResponseModel):
+    """One frame of the kinematic chain in the world frame, for drawing."""
+
+    name: str = Field(description="base, link1..link6 (joint i turns about the z axis of link i), or tool.")
+    origin_mm: Row3 = Field(description="Origin of the frame [mm].", examples=[[0.0, 0.0, 450.0]])
+    x_axis: Row3 = Field(description="Unit x axis of the frame [-].", examples=[[1.0, 0.0, 0.0]])
+    y_axis: Row3 = Field(description="Unit y axis of the frame [-].", examples=[[0.0, 1.0, 0.0]])
+    z_axis: Row3 = Field(description="Unit z axis of the frame [-].", examples=[[0.0, 0.0, 1.0]])
+
+
+class Violation(ResponseModel):
+    """A joint outside its limits."""
+
+    joint: int = Field(ge=1, le=6, description="Joint number 1..6.", examples=[2])
+    value_deg: float = Field(description="The joint's angle [deg].", examples=[130.0])
+    limits_deg: Annotated[list[float], Field(min_length=2, max_length=2)] = Field(
+        description="[lower, upper] limits of the joint [deg] (open interval).", examples=[[0.0, 120.0]]
+    )
+    excess_deg: float = Field(
+        description="How far outside [deg]: positive above the upper limit, negative below the lower.",
+        examples=[10.0],
+    )
+
+
+class FKResponse(ResponseModel):
+    """Forward kinematics of one joint vector."""
+
+    pose: PoseOut = Field(description="Tool centre point in the world frame (T_world_tool).")
+    frames: list[Frame] | None = Field(
+        description="base, link1..link6, tool in the world frame; null when include_frames is false."
+    )
+    within_limits: bool = Field(description="Every joint is inside its limits.", examples=[True])
+    violations: list[Violation] = Field(description="The joints outside their limits (empty when within_limits).")
+
+
+class FKBatchResponse(ResponseModel):
+    """One result per joint vector, in input order."""
+
+    results: list[FKResponse] = Field(description="Forward kinematics of each joint vector, in input order.")
+
+
+class Reason(ResponseModel):
+    """Why a pose has no within-limits solution."""
+
+    code: Literal["reachable", "out_of_reach", "wrist_singular", "outside_limits"] = Field(
+        description="Stable code: out_of_reach (wrist centre beyond the arm), wrist_singular (sin theta5 = 0), "
+        "outside_limits (solutions exist but break a joint limit).",
+        examples=["out_of_reach"],
+    )
+    message: str = Field(
+        description="Human explanation, with figures.",
+        examples=["out of reach: the wrist centre is 3125.4 mm outside the arm's reach for this posture"],
+    )
+
+
+class Branch(ResponseModel):
+    """One of the 8 closed-form IK branches."""
+
+    index: int = Field(ge=0, le=7, description="Branch index 4*shoulder + 2*wrist + elbow.", examples=[0])
+    label: str = Field(description="shoulder/elbow/wrist configuration.", examples=["front/elbow-/wrist-"])
+    joints_deg: list[float] | None = Field(
+        description="The branch's joints [deg], 6 numbers; null when this branch has no solution."
+    )
+    within_limits: bool = Field(description="The branch solves the pose inside the joint limits.")
+    position_error_mm: float | None = Field(
+        description="FK position residual of the branch [mm]; null when not computed.", examples=[1e-12]
+    )
+    orientation_error_deg: float | None = Field(
+        description="FK orientation residual of the branch [deg]; null when not computed.", examples=[1e-12]
+    )
+
+
+class IKResponse(ResponseModel):
+    """Inverse kinematics of one pose. An unreachable pose is a normal answer (reachable false)."""
+
+    reachable: bool = Field(description="A solution inside the joint limits exists.", examples=[True])
+    joints_deg: list[float] | None = Field(
+        description="The chosen solution [deg], 6 numbers (within limits, nearest the seed); null if unreachable.",
+        examples=[[10.0, 60.0, -70.0, 10.0, -90.0, 30.0]],
+    )
+    branch: str | None = Field(
+        description="Label of the chosen branch; null if unreachable.", examples=["front/elbow-/wrist-"]
+    )
+    reason: Reason | None = Field(description="Why the pose is unreachable; null when reachable.")
+    all_solutions: list[Branch] | None = Field(
+        None, description="Every branch (8), when all_solutions was requested; otherwise null."
+    )
+
+
+class IKBatchResponse(ResponseModel):
+    """One result per pose, in input order."""
+
+    results: list[IKResponse] = Field(description="Inverse kinematics of each pose, in input order.")
+
+
+class Manipulability(ResponseModel):
+    """Singularity measures of the length-scaled Jacobian diag(1/L, 1/L, 1/L, 1, 1, 1) J, L = a2 + a3."""
+
+    yoshikawa: float = Field(description="sqrt(det(Js Js^T)) of the scaled Jacobian [-].", examples=[0.12])
+    min_singular_value: float = Field(description="Smallest singular value of the scaled Jacobian [-].")
+    condition_number: float | None = Field(
+        description="sigma_max / sigma_min [-]; null at an exact singularity (infinite)."
+    )
+    near_singular: bool = Field(description="min_singular_value below near_singular_threshold.")
+    near_singular_threshold: float = Field(description="The threshold on min_singular_value [-].")
+
+
+class JacobianResponse(ResponseModel):
+    """Geometric Jacobian at the tool centre point, world frame."""
+
+    jacobian: list[Annotated[list[float], Field(min_length=6, max_length=6)]] = Field(
+        min_length=6,
+        max_length=6,
+        description="6x6, rows then columns (joint 1..6). Rows 0-2: linear velocity per joint rate [mm/deg]; "
+        "rows 3-5: angular velocity per joint rate [deg/deg].",
+    )
+    manipulability: Manipulability
+
+
+class VerifyResponse(ResponseModel):
+    """Figures of one §3.5 verification run (the same as ``hydm verify``)."""
+
+    robot: str = Field(description="Name of the robot model.", examples=["HydM (illustrative lengths)"])
+    samples: int = Field(description="Random joint vectors checked [-].", examples=[10000])
+    seed: int = Field(description="Seed of the random generator [-].", examples=[0])
+    failures: int = Field(description="Samples whose IK missed the joints by more than 1e-9 rad or was unreachable.")
+    unreachable: int = Field(description="Samples the IK called unreachable [-].")
+    max_joint_error_rad: float = Field(description="Largest joint error of the IK [rad].")
+    mean_joint_error_rad: float | None = Field(description="Mean joint error [rad]; null if nothing was reachable.")
+    max_position_residual_mm: float = Field(description="Largest FK position residual of the chosen solution [mm].")
+    max_orientation_residual_deg: float = Field(description="Largest FK orientation residual [deg].")
+    paper_solver_max_joint_error_rad: float = Field(description="Largest joint error of the paper's printed IK [rad].")
+    paper_solver_failures: int = Field(description="Samples the paper's printed IK could not solve [-].")
+    elapsed_s: float = Field(description="Time of FK + IK [s].")
+    poses_per_s: float | None = Field(description="FK + IK throughput [poses/s].")
+    report: str = Field(description="The report as the CLI prints it.")
+
+
+class Transform(ResponseModel):
+    """A fixed transform (tool or base)."""
+
+    position_mm: Row3 = Field(description="Translation [mm].", examples=[[0.0, 0.0, 0.0]])
+    euler_zyz_deg: Row3 = Field(description="Rotation as intrinsic z-y-z Euler angles [deg].")
+    matrix: list[Row4] = Field(min_length=4, max_length=4, description="4x4 homogeneous transform, rows [mm].")
+
+
+class Link(ResponseModel):
+    """One row of the modified DH table (paper, Table 1) and the joint's limits."""
+
+    joint: int = Field(ge=1, le=6, description="Joint number i.", examples=[1])
+    a_mm: float = Field(description="a_{i-1}: distance along x_{i-1} [mm].", examples=[0.0])
+    alpha_deg: float = Field(description="alpha_{i-1}: twist about x_{i-1} [deg].", examples=[0.0])
+    d_mm: float = Field(description="d_i: offset along z_i [mm].", examples=[450.0])
+    theta_offset_deg: float = Field(description="Constant added to the joint angle theta_i [deg].", examples=[0.0])
+    limits_deg: Annotated[list[float], Field(min_length=2, max_length=2)] = Field(
+        description="[lower, upper] joint limits [deg] (open interval).", examples=[[-90.0, 90.0]]
+    )
+    continuous: bool = Field(description="The joint turns without stop (its limits only give a display range).")
+    max_velocity_deg_s: float = Field(description="Speed limit for planning [deg/s].")
+    max_acceleration_deg_s2: float = Field(description="Acceleration limit for planning [deg/s^2].")
+
+
+class RobotResponse(ResponseModel):
+    """The robot model the service computes with."""
+
+    name: str = Field(description="Name of the model.", examples=["HydM (illustrative lengths)"])
+    source: Literal["default", "file"] = Field(description="default: the shipped file; file: HYDM_ROBOT_FILE.")
+    file: str | None = Field(description="Base name of the user file; null for the default.")
+    convention: str = Field(
+        description="Frame convention.",
+        examples=["modified DH (Craig): T_{i-1,i} = RotX(alpha_{i-1}) TransX(a_{i-1}) RotZ(theta_i) TransZ(d_i)"],
+    )
+    links: list[Link] = Field(min_length=6, max_length=6, description="Rows of the DH table, joints 1..6.")
+    tool: Transform = Field(description="Tool centre point in the flange frame {6} (T_flange_tool).")
+    base: Transform = Field(description="Base frame {0} in the world frame (T_world_base).")
+    reach_mm: float = Field(description="A generous bound on the TCP's distance from the base origin [mm].")
+
+
+class Health(ResponseModel):
+    """Liveness or readiness."""
+
+    status: Literal["ok", "ready"] = Field(description="ok: process alive; ready: robot model loaded.")
+    robot: str | None = Field(None, description="Name of the loaded robot model (readiness only).")
