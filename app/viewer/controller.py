@@ -34,8 +34,8 @@ class ViewerController:
         self._lock = threading.RLock()
         self._state = self.planner.initial()
         reach_m = robot.reach_mm / 1000.0
-        server.initial_camera.position = (1.1 * reach_m, -1.5 * reach_m, 1.0 * reach_m)
-        server.initial_camera.look_at = (0.35 * reach_m, 0.0, 0.3 * reach_m)
+        server.initial_camera.position = (0.75 * reach_m, -1.05 * reach_m, 0.85 * reach_m)
+        server.initial_camera.look_at = (0.3 * reach_m, 0.0, 0.4 * reach_m)
         server.initial_camera.up = (0.0, 0.0, 1.0)
         with server.atomic():
             self.scene = ArmScene(server.scene, robot, self._state)

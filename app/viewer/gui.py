@@ -200,9 +200,9 @@ class ViewerGui:
 def status_markdown(state: ViewerState) -> str:
     """The Status panel's text."""
     if state.target_reachable:
-        head = "**✅ Reachable**" if state.mode is Mode.IK else "**FK mode**"
+        head = "**REACHABLE**" if state.mode is Mode.IK else "**FK mode**"
     elif state.mode is Mode.IK:
-        head = "**❌ Unreachable**"
+        head = "**UNREACHABLE** (target in red)"
     else:
         head = "**FK mode: outside the limits**"
     return f"{head} ({state.status_code})\n\n{state.status_text}\n\nBranch drawn: `{state.branch_label}`"

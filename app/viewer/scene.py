@@ -239,7 +239,7 @@ class ArmScene:
             height = (points[:, 2] - points[:, 2].min()) / max(float(np.ptp(points[:, 2])), 1e-9)
             colors = np.stack([60 + 150 * height, 90 + 60 * (1 - height), 230 - 130 * height], -1).astype(np.uint8)
             self.workspace = self.scene.add_point_cloud(
-                "/workspace", points=points.astype(np.float32), colors=colors, point_size=0.012
+                "/workspace", points=points.astype(np.float32), colors=colors, point_size=0.008
             )
         if self.workspace is not None:
             self.workspace.visible = bool(visible)

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import dataclasses
 import enum
+import inspect
 import math
 from dataclasses import dataclass
 
@@ -37,12 +38,15 @@ NEAR_LIMIT_DEG = 5.0
 TARGET_FIELDS = ("x_mm", "y_mm", "z_mm", "alpha_deg", "beta_deg", "gamma_deg")
 """The six Target sliders, in panel order."""
 _GIMBAL_SIN_BETA = 1e-9
+# Ghost arms need every branch, also those outside the limits. The core's IK may
+# skip branches the limits exclude unless asked for all of them (``branches="all"``).
+_ALL_BRANCHES = {"branches": "all"} if "branches" in inspect.signature(Robot.ik).parameters else {}
 
 
 def target_box_mm(robot: Robot) -> tuple[tuple[float, float], ...]:
     """Range of the x, y, z Target sliders (and of the gizmo) [mm]: the reach around the base, plus 10 %."""
     half = 1.1 * robot.reach_mm
-    return tuple((float(c - half), float(c + half)) for c in robot.T_world_base[:3, 3])
+    return tuple((float(round(c - half)), float(round(c + half))) for c in robot.T_world_base[:3, 3])
 
 
 class Mode(enum.StrEnum):
@@ -212,7 +216,7 @@ class Planner:
         In FK mode a new target switches to IK mode (the target is being driven).
         """
         seed = np.asarray(state.joints_rad)
-        result = self.robot.ik(target.T_world_tool(), seed)
+        result = self.robot.ik(target.T_world_tool(), seed, **_ALL_BRANCHES)
         reachable = bool(result.reachable)
         branch = int(result.branch)
         joints = self._normalise(result.joints) if reachable else seed
@@ -244,7 +248,7 @@ class Planner:
         """Draw another within-limits solution of the same target (the solution selector)."""
         if branch not in state.candidates:
             raise ValueError(f"branch {branch} is not a within-limits solution of this target: {state.candidates}")
-        result = self.robot.ik(state.target.T_world_tool(), np.asarray(state.joints_rad))
+        result = self.robot.ik(state.target.T_world_tool(), np.asarray(state.joints_rad), **_ALL_BRANCHES)
         joints = self._normalise(result.solutions[branch])
         return dataclasses.replace(
             state,
@@ -280,7 +284,7 @@ class Planner:
     def _fk_state(self, q: NDArray[np.float64], previous: TargetPose | None, mode: Mode) -> ViewerState:
         T = self.robot.fk(q)
         target = TargetPose.from_T_world_tool(T, previous)
-        result = self.robot.ik(T, q)
+        result = self.robot.ik(T, q, **_ALL_BRANCHES)
         excess = self.robot.limit_excess(q)
         inside = bool(np.all(excess == 0.0))
         if inside:
