@@ -22,10 +22,11 @@ from starlette.middleware import Middleware
 
 import hydm_core
 from app.api.middleware import BodyCapMiddleware, CatchAllMiddleware
-from app.api.routes import health, kinematics, pages, robot, verify
+from app.api.routes import health, kinematics, pages, plans, poses, robot, verify
 from app.api.routes.pages import DOCS_ASSETS_DIR, STATIC_DIR
 from app.core.config import Settings
 from app.core.errors import Problem, install_problem_handlers, problem_responses
+from app.store import Store
 from hydm_core import HydmError, Robot
 
 log = logging.getLogger("hydm.api")
@@ -36,6 +37,8 @@ ROUTERS: list[APIRouter] = [
     robot.router,
     kinematics.router,
     verify.router,
+    poses.router,
+    plans.router,
 ]
 """Every router, in registration order."""
 
@@ -95,7 +98,13 @@ def create_app(settings: Settings | None = None, robot: Robot | None = None) -> 
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
         if app.state.robot is None:
             app.state.robot = settings.load_robot()
+        opened_store = getattr(app.state, "store", None) is None
+        if opened_store:  # the poses and plans store, in settings.data_dir
+            app.state.store = Store(settings.data_dir)
         yield
+        if opened_store:
+            app.state.store.close()
+            app.state.store = None
 
     app = FastAPI(
         title="HydM kinematics API",
