@@ -137,6 +137,11 @@ def frames_out(frames: NDArray[np.float64]) -> list[list[dict[str, Any]]]:
     ]
 
 
+def limits_deg_of(robot: Robot) -> list[list[float]]:
+    """Joint limits [deg], (6, 2), rounded to 1e-9 deg so 120 reads 120 and not 119.99999999999999."""
+    return np.round(np.degrees(robot.limits_rad), 9).tolist()
+
+
 def fk_results(robot: Robot, q_rad: NDArray[np.float64], include_frames: bool) -> list[dict[str, Any]]:
     """FK answers of joints (N, 6) [rad]: one vectorised core call (two with frames)."""
     if include_frames:
@@ -148,7 +153,7 @@ def fk_results(robot: Robot, q_rad: NDArray[np.float64], include_frames: bool) -
         frame_lists = [None] * len(q_rad)
     excess = robot.limit_excess(q_rad)
     outside = np.any(excess != 0.0, axis=-1)
-    limits_deg = np.degrees(robot.limits_rad).tolist()
+    limits_deg = limits_deg_of(robot)
     results = []
     for i, (pose, frame_list) in enumerate(zip(poses_out(T), frame_lists, strict=True)):
         violations = []

@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 from fastapi import APIRouter, Response
 
-from app.api.convert import transform_out
+from app.api.convert import limits_deg_of, transform_out
 from app.api.deps import RobotDep
 from app.schemas import RobotResponse
 from hydm_core import robot_to_urdf
@@ -21,7 +21,7 @@ CONVENTION = "modified DH (Craig): T_{i-1,i} = RotX(alpha_{i-1}) TransX(a_{i-1})
 async def get_robot(robot: RobotDep) -> RobotResponse:
     """The modified DH table (paper, Table 1) with this arm's lengths, the limits, tool and base."""
     dh = robot.dh_table
-    limits = np.degrees(robot.limits_rad).tolist()
+    limits = limits_deg_of(robot)
     velocity = np.degrees(robot.max_velocity_rad_s).tolist()
     acceleration = np.degrees(robot.max_acceleration_rad_s2).tolist()
     links = [
