@@ -22,11 +22,6 @@ def joints_array(q: ArrayLike, name: str = "q") -> NDArray[np.float64]:
     return as_finite_array(q, name, (6,))
 
 
-def is_identity(transform: NDArray[np.float64]) -> bool:
-    """Whether a (4, 4) transform is exactly the identity (lets callers skip a product)."""
-    return bool(np.array_equal(transform, np.eye(4)))
-
-
 def flange_pose(robot: Robot, q: NDArray[np.float64]) -> NDArray[np.float64]:
     """``0T6`` of Eq. (1): joints (..., 6) [rad] -> flange in the base frame (..., 4, 4) [mm]."""
     L = robot.lengths
@@ -67,9 +62,9 @@ def flange_pose(robot: Robot, q: NDArray[np.float64]) -> NDArray[np.float64]:
 def forward_kinematics(robot: Robot, q: ArrayLike) -> NDArray[np.float64]:
     """``T_world_tool`` (..., 4, 4) [mm] for joints ``q`` (..., 6) [rad], tool and base included."""
     T = flange_pose(robot, joints_array(q))
-    if not is_identity(robot.T_flange_tool):
+    if not robot.tool_is_identity:
         T = T @ robot.T_flange_tool
-    if not is_identity(robot.T_world_base):
+    if not robot.base_is_identity:
         T = robot.T_world_base @ T
     return T
 

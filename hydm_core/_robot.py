@@ -9,6 +9,7 @@ from __future__ import annotations
 import math
 import tomllib
 from dataclasses import dataclass, field
+from functools import cached_property
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -17,7 +18,12 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ._errors import RobotFileError
-from ._rotations import euler_zyz_to_matrix, make_transform
+from ._fk import forward_kinematics, joint_frames
+from ._ik import feasible_branch_plan
+from ._ik_paper import paper_ik
+from ._ik_solve import solve_ik
+from ._jacobian import geometric_jacobian, manipulability
+from ._rotations import euler_zyz_to_matrix, make_transform, rotation_deviation
 
 JOINT_COUNT = 6
 DEFAULT_ROBOT_RESOURCE = "robots/hydm.toml"
@@ -163,10 +169,35 @@ class Robot:
             ]
         )
 
-    @property
+    @cached_property
     def limit_centre_rad(self) -> NDArray[np.float64]:
         """Middle of each joint's range [rad], (6,): the IK's default seed."""
-        return self.limits_rad.mean(axis=1)
+        return _readonly(self.limits_rad.mean(axis=1))
+
+    @cached_property
+    def limits_list(self) -> list[list[float]]:
+        """``limits_rad`` as nested Python floats (for the scalar IK path)."""
+        return self.limits_rad.tolist()
+
+    @cached_property
+    def limit_centre_list(self) -> list[float]:
+        """``limit_centre_rad`` as Python floats (for the scalar IK path)."""
+        return self.limit_centre_rad.tolist()
+
+    @cached_property
+    def base_is_identity(self) -> bool:
+        """Whether ``T_world_base`` is exactly the identity (FK/IK skip the product)."""
+        return bool(np.array_equal(self.T_world_base, np.eye(4)))
+
+    @cached_property
+    def tool_is_identity(self) -> bool:
+        """Whether ``T_flange_tool`` is exactly the identity (FK/IK skip the product)."""
+        return bool(np.array_equal(self.T_flange_tool, np.eye(4)))
+
+    @cached_property
+    def feasible_branches(self):  # -> _ik.BranchPlan
+        """The IK branches whose joint signs these limits allow (see ``_ik``)."""
+        return feasible_branch_plan(self)
 
     @property
     def reach_mm(self) -> float:
@@ -178,8 +209,6 @@ class Robot:
     # -------------------------------------------------------------- kinematics
     def fk(self, q: ArrayLike) -> NDArray[np.float64]:
         """Forward kinematics: joints [rad] (..., 6) -> ``T_world_tool`` (..., 4, 4) [mm]."""
-        from ._fk import forward_kinematics
-
         return forward_kinematics(self, q)
 
     def joint_frames(self, q: ArrayLike) -> NDArray[np.float64]:
@@ -188,25 +217,21 @@ class Robot:
         Index 0 is the base {0}, 1..6 the link frames {1}..{6} (joint i turns about
         the z axis of frame i), 7 the tool (TCP).
         """
-        from ._fk import joint_frames
-
         return joint_frames(self, q)
 
-    def ik(self, T_world_tool: ArrayLike, seed: ArrayLike | None = None):
-        """Inverse kinematics, every branch: (..., 4, 4) [mm] -> :class:`IKResult`.
+    def ik(self, T_world_tool: ArrayLike, seed: ArrayLike | None = None, branches: str = "feasible"):
+        """Inverse kinematics: (..., 4, 4) [mm] -> :class:`IKResult` (joints [rad]).
 
         ``seed`` [rad], broadcastable to (..., 6): the chosen solution is the
-        within-limits one nearest it (default: the centre of the limits). A single
-        (4, 4) pose takes a scalar fast path.
+        within-limits one nearest it (default: the centre of the limits).
+        ``branches="all"`` computes all 8 branches of every pose; the default
+        ``"feasible"`` only those the limits allow (same chosen solution, faster).
+        A single (4, 4) pose takes a scalar fast path.
         """
-        from ._ik import solve_ik
-
-        return solve_ik(self, T_world_tool, seed)
+        return solve_ik(self, T_world_tool, seed, branches)  # type: ignore[arg-type]
 
     def ik_paper(self, T_world_tool: ArrayLike) -> NDArray[np.float64]:
         """The paper's IK exactly as printed (Eqs. 12-35), one branch: (..., 4, 4) -> (..., 6) [rad]."""
-        from ._ik_paper import paper_ik
-
         return paper_ik(self, T_world_tool)
 
     def jacobian(self, q: ArrayLike) -> NDArray[np.float64]:
@@ -214,14 +239,10 @@ class Robot:
 
         Rows 0-2: linear velocity [mm/rad]; rows 3-5: angular velocity [rad/rad].
         """
-        from ._jacobian import geometric_jacobian
-
         return geometric_jacobian(self, q)
 
     def manipulability(self, q: ArrayLike):
         """Singularity measures at joints [rad] (..., 6): see :class:`Manipulability`."""
-        from ._jacobian import manipulability
-
         return manipulability(self, q)
 
     def within_limits(self, q: ArrayLike) -> NDArray[np.bool_]:
@@ -274,10 +295,8 @@ def _matrix(
     value = data[key]
 
     def numeric(v: Any) -> bool:
-        return (
-            (isinstance(v, list)
-            and all(numeric(x) for x in v))
-            or (isinstance(v, (int, float)) and not isinstance(v, bool))
+        return (isinstance(v, list) and all(numeric(x) for x in v)) or (
+            isinstance(v, (int, float)) and not isinstance(v, bool)
         )
 
     if not numeric(value):
@@ -334,3 +353,8 @@ def _validate(robot: Robot) -> None:
             raise RobotFileError("limits_deg", f"joint {j + 1}: range {hi - lo:g} deg exceeds one turn")
     if len(robot.continuous) != JOINT_COUNT:
         raise RobotFileError("continuous_joints", "expected one flag per joint")
+    for key, T in (("base", robot.T_world_base), ("tool", robot.T_flange_tool)):
+        if T.shape != (4, 4) or not np.isfinite(T).all() or not np.array_equal(T[3], [0.0, 0.0, 0.0, 1.0]):
+            raise RobotFileError(key, "expected a finite 4x4 rigid transform with bottom row [0, 0, 0, 1]")
+        if rotation_deviation(T[:3, :3]) > 1e-9:
+            raise RobotFileError(key, "rotation part is not a proper rotation")

@@ -25,8 +25,9 @@ ROTATION_TOLERANCE = 1e-6
 QUATERNION_NORM_TOLERANCE = 1e-6
 """Largest accepted ``| |q| - 1 |``; within it a quaternion is normalised [-]."""
 
-GIMBAL_LOCK_SIN_BETA = 1e-12
-"""Below this ``sin(beta)`` the z-y-z decomposition is at gimbal lock [-]."""
+GIMBAL_LOCK_SIN_BETA = 1e-14
+"""Below this ``sin(beta)`` the z-y-z decomposition is at gimbal lock [-]: dropping the tilt
+direction there changes the matrix by at most about this much."""
 
 
 def as_finite_array(value: ArrayLike, name: str, trailing: tuple[int, ...]) -> NDArray[np.float64]:
@@ -35,10 +36,16 @@ def as_finite_array(value: ArrayLike, name: str, trailing: tuple[int, ...]) -> N
     Raises:
         InvalidInputError: wrong trailing shape, not numeric, or NaN/inf entries.
     """
-    try:
-        array = np.asarray(value, dtype=np.float64)
-    except (TypeError, ValueError) as exc:
-        raise InvalidInputError(f"{name}: not an array of numbers ({exc})") from None
+    if isinstance(value, np.ndarray) and value.dtype == np.float64:
+        array = value
+    else:
+        try:
+            raw = np.asarray(value)
+        except (TypeError, ValueError) as exc:
+            raise InvalidInputError(f"{name}: not an array of numbers ({exc})") from None
+        if raw.dtype.kind not in "iuf":  # refuse complex, bool, strings, objects: no silent casts
+            raise InvalidInputError(f"{name}: expected real numbers, got an array of dtype {raw.dtype}")
+        array = raw.astype(np.float64, copy=False)
     n = len(trailing)
     if array.ndim < n or array.shape[array.ndim - n :] != trailing:
         expected = ", ".join(str(t) for t in trailing)
@@ -205,11 +212,27 @@ def matrix_to_quaternion_wxyz(rotation: ArrayLike) -> NDArray[np.float64]:
 
 
 def rotation_deviation(rotation: ArrayLike) -> NDArray[np.float64]:
-    """``max |R^T R - I|`` per matrix ``(..., 3, 3) -> (...)``, with ``inf`` where det(R) <= 0."""
+    """``max |R^T R - I|`` per matrix ``(..., 3, 3) -> (...)``, with ``inf`` where det(R) <= 0.
+
+    Written out element by element (six column dot products and the triple
+    product for the determinant's sign): several times faster than ``einsum`` and
+    ``linalg.det`` on large batches.
+    """
     r = np.asarray(rotation, dtype=np.float64)
-    gram = np.einsum("...ji,...jk->...ik", r, r)
-    deviation = np.max(np.abs(gram - np.eye(3)), axis=(-2, -1))
-    return np.where(np.linalg.det(r) > 0, deviation, np.inf)
+    nx, ny, nz = r[..., 0, 0], r[..., 1, 0], r[..., 2, 0]
+    ox, oy, oz = r[..., 0, 1], r[..., 1, 1], r[..., 2, 1]
+    ax, ay, az = r[..., 0, 2], r[..., 1, 2], r[..., 2, 2]
+    deviation = np.abs(nx * nx + ny * ny + nz * nz - 1.0)
+    for term in (
+        ox * ox + oy * oy + oz * oz - 1.0,
+        ax * ax + ay * ay + az * az - 1.0,
+        nx * ox + ny * oy + nz * oz,
+        nx * ax + ny * ay + nz * az,
+        ox * ax + oy * ay + oz * az,
+    ):
+        deviation = np.maximum(deviation, np.abs(term))
+    det = ax * (ny * oz - nz * oy) + ay * (nz * ox - nx * oz) + az * (nx * oy - ny * ox)
+    return np.where(det > 0, deviation, np.inf)
 
 
 def check_rotation(
