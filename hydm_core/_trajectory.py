@@ -391,7 +391,7 @@ def _walk_line(
 ) -> _LinearPath:
     """Solve IK along the line and follow the branch nearest the previous point."""
     u, poses, length = _line_poses(T_start, T_end, options, step)
-    result = robot.ik(poses[1:])  # every branch of every point in one batch
+    result = robot.ik(poses[1:], branches="all")  # every branch of every point in one batch
     solutions = np.array(result.solutions, dtype=np.float64)  # (N, 8, 6)
     within = np.asarray(result.within_limits)  # (N, 8)
     solvable = np.all(np.isfinite(solutions), axis=-1)
