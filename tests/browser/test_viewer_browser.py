@@ -39,6 +39,10 @@ def test_page_connects_and_draws_the_arm(tab, tmp_path):
     # The arm's yellow links are on screen, not only grid lines.
     yellow = (image[..., 0] > 180) & (image[..., 1] > 110) & (image[..., 1] < 200) & (image[..., 2] < 90)
     assert yellow.mean() > 0.001, "no arm-coloured pixels in the 3D view"
+    toast_close = page.locator(".mantine-Notification-closeButton")  # "Software WebGL rendering detected"
+    if toast_close.count():
+        toast_close.first.click()
+        page.wait_for_timeout(300)
     shot = tmp_path / "viewer.png"
     page.screenshot(path=str(shot))
     if os.environ.get("HYDM_UPDATE_SCREENSHOT") == "1":
