@@ -82,9 +82,10 @@ class ProblemError(Exception):
 
 def field_problem(loc: Sequence[str | int], msg: str, type_: str, **extra: Any) -> ProblemError:
     """A 422 for one offending field."""
+    where = ".".join(str(p) for p in loc[1:]) or str(loc[0])
     return ProblemError(
         422,
-        f"{'.'.join(str(p) for p in loc[1:]) or loc[0]}: {msg}",
+        msg if msg.startswith(f"{loc[-1]}:") else f"{where}: {msg}",
         type_=PROBLEM_TYPE_PREFIX + "validation",
         errors=[{"loc": list(loc), "msg": msg, "type": type_, **extra}],
     )

@@ -22,8 +22,8 @@ async def get_robot(robot: RobotDep) -> RobotResponse:
     """The modified DH table (paper, Table 1) with this arm's lengths, the limits, tool and base."""
     dh = robot.dh_table
     limits = limits_deg_of(robot)
-    velocity = np.degrees(robot.max_velocity_rad_s).tolist()
-    acceleration = np.degrees(robot.max_acceleration_rad_s2).tolist()
+    velocity = np.round(np.degrees(robot.max_velocity_rad_s), 9).tolist()
+    acceleration = np.round(np.degrees(robot.max_acceleration_rad_s2), 9).tolist()
     links = [
         {
             "joint": i + 1,
