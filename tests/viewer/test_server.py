@@ -186,3 +186,26 @@ def test_serve_runs_the_api_and_the_viewer_and_stops():
     assert codes == [0]
     viewer_port = int(viewer_url.rsplit(":", 1)[1].strip("/"))
     assert _port_is_free(viewer_port)
+
+
+def test_solution_selector_appears_when_several_solutions_are_within_limits():
+    from hydm_core import BRANCH_LABELS
+
+    from .test_state import wide_robot
+
+    running = start_viewer(host="127.0.0.1", port=0, robot=wide_robot())
+    try:
+        c = running.controller
+        state = c.apply_joints([10.0, 50.0, -60.0, 20.0, -70.0, 15.0])
+        state = c.set_mode(Mode.IK)
+        assert len(state.candidates) > 1
+        assert c.gui.solution_folder.visible
+        assert c.gui.solution.options == tuple(BRANCH_LABELS[b] for b in state.candidates)
+        assert c.gui.solution.value == BRANCH_LABELS[state.branch]
+        other = next(b for b in state.candidates if b != state.branch)
+        chosen = c.select_branch(other)
+        assert chosen.branch == other and c.gui.solution.value == BRANCH_LABELS[other]
+        far = c.set_target_field("x_mm", 2500.0)
+        assert not far.candidates and not c.gui.solution_folder.visible
+    finally:
+        running.stop()
