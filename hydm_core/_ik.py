@@ -260,14 +260,7 @@ class IKResult:
 
     def limit_excess(self) -> NDArray[np.float64]:
         """Per branch and joint, how far outside its limits [rad], ``B + (8, 6)`` (0 inside, NaN unsolved)."""
-        q = self.solutions
-        lower, upper = self.limits_rad[:, 0], self.limits_rad[:, 1]
-        tiny = np.finfo(np.float64).tiny
-        excess = np.where(
-            q >= upper, np.maximum(q - upper, tiny), np.where(q <= lower, np.minimum(q - lower, -tiny), 0.0)
-        )
-        excess = np.where(np.asarray(self.continuous), 0.0, excess)
-        return np.where(np.isnan(q), np.nan, excess)
+        return limit_excess(self.solutions, self.limits_rad, self.continuous)
 
     def code(self, index: tuple[int, ...] = ()) -> str:
         """Stable status code of one pose (``"reachable"``, ``"out_of_reach"``, ...)."""
@@ -287,7 +280,7 @@ class IKResult:
         if status is IKStatus.OUT_OF_REACH:
             excess = float(np.nanmin(self.reach_excess_mm[index]))
             return f"out of reach: the wrist centre is {excess:.1f} mm outside the arm's reach for this posture"
-        excess = self.limit_excess()[(*index, branch)]
+        excess = limit_excess(self.solutions[(*index, branch)], self.limits_rad, self.continuous)
         parts = []
         for j in np.flatnonzero(excess != 0.0):
             lo, hi = np.degrees(self.limits_rad[j])
@@ -301,6 +294,21 @@ class IKResult:
                 above = "above" if side == "upper" else "below"
                 parts.append(f"{name} is {amount:.2f} deg {above} the {side} limit {limit:g} deg")
         return f"reachable only outside the joint limits; nearest branch {BRANCH_LABELS[branch]}: " + "; ".join(parts)
+
+
+def limit_excess(q: ArrayLike, limits_rad: NDArray[np.float64], continuous: tuple[bool, ...]) -> NDArray[np.float64]:
+    """How far each joint is outside its open limit interval [rad], (..., 6) -> (..., 6).
+
+    Positive above the upper limit, negative below the lower one, 0 inside, NaN
+    where ``q`` is NaN; a value exactly on a limit counts as outside by the
+    smallest positive float. Continuous joints are never outside.
+    """
+    q = np.asarray(q, dtype=np.float64)
+    lower, upper = limits_rad[:, 0], limits_rad[:, 1]
+    tiny = np.finfo(np.float64).tiny
+    excess = np.where(q >= upper, np.maximum(q - upper, tiny), np.where(q <= lower, np.minimum(q - lower, -tiny), 0.0))
+    excess = np.where(np.asarray(continuous), 0.0, excess)
+    return np.where(np.isnan(q), np.nan, excess)
 
 
 def _fmt_deg(value: float) -> str:

@@ -19,7 +19,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from ._errors import RobotFileError
 from ._fk import forward_kinematics, joint_frames
-from ._ik import feasible_branch_plan
+from ._ik import feasible_branch_plan, limit_excess
 from ._ik_paper import paper_ik
 from ._ik_solve import solve_ik
 from ._jacobian import geometric_jacobian, manipulability
@@ -252,18 +252,9 @@ class Robot:
     def limit_excess(self, q: ArrayLike) -> NDArray[np.float64]:
         """How far each joint is outside its open limit interval [rad], (..., 6) -> (..., 6).
 
-        Positive above the upper limit, negative below the lower one, 0 inside,
-        NaN where ``q`` is NaN; a value exactly on a limit counts as outside by the
-        smallest positive float. Continuous joints are never outside.
+        See :func:`_ik.limit_excess` (0 inside, signed excess outside, continuous joints never outside).
         """
-        q = np.asarray(q, dtype=np.float64)
-        lower, upper = self.limits_rad[:, 0], self.limits_rad[:, 1]
-        tiny = np.finfo(np.float64).tiny
-        excess = np.where(
-            q >= upper, np.maximum(q - upper, tiny), np.where(q <= lower, np.minimum(q - lower, -tiny), 0.0)
-        )
-        excess = np.where(np.asarray(self.continuous), 0.0, excess)
-        return np.where(np.isnan(q), np.nan, excess)
+        return limit_excess(q, self.limits_rad, self.continuous)
 
 
 # --------------------------------------------------------------------- parsing

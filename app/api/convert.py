@@ -8,7 +8,6 @@ NaN mapped to ``None`` explicitly, so a response never carries NaN.
 
 from __future__ import annotations
 
-import copy
 from collections.abc import Mapping, Sequence
 from typing import Any
 
@@ -209,8 +208,6 @@ def ik_results(result: IKResult, all_solutions: bool) -> list[dict[str, Any]]:
             ]
             for i in range(len(reachable))
         ]
-    if not one and not all(reachable):
-        result = _with_cached_limit_excess(result)
     out = []
     for i, ok in enumerate(reachable):
         if ok:
@@ -235,16 +232,3 @@ def ik_results(result: IKResult, all_solutions: bool) -> list[dict[str, Any]]:
                 }
             )
     return out
-
-
-def _with_cached_limit_excess(result: IKResult) -> IKResult:
-    """A shallow copy of ``result`` whose ``limit_excess()`` is computed once.
-
-    ``IKResult.message(i)`` of an outside-limits pose calls ``limit_excess()`` for the
-    WHOLE batch, which made a batch's messages quadratic (minutes for 10,000 poses).
-    Caching it on a private copy keeps the messages the core's own, in linear time.
-    """
-    cached = copy.copy(result)
-    excess = result.limit_excess()
-    object.__setattr__(cached, "limit_excess", lambda: excess)
-    return cached

@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import dataclasses
 import enum
-import inspect
 import math
 from dataclasses import dataclass
 
@@ -40,7 +39,6 @@ TARGET_FIELDS = ("x_mm", "y_mm", "z_mm", "alpha_deg", "beta_deg", "gamma_deg")
 _GIMBAL_SIN_BETA = 1e-9
 # Ghost arms need every branch, also those outside the limits. The core's IK may
 # skip branches the limits exclude unless asked for all of them (``branches="all"``).
-_ALL_BRANCHES = {"branches": "all"} if "branches" in inspect.signature(Robot.ik).parameters else {}
 
 
 def target_box_mm(robot: Robot) -> tuple[tuple[float, float], ...]:
@@ -216,7 +214,7 @@ class Planner:
         In FK mode a new target switches to IK mode (the target is being driven).
         """
         seed = np.asarray(state.joints_rad)
-        result = self.robot.ik(target.T_world_tool(), seed, **_ALL_BRANCHES)
+        result = self.robot.ik(target.T_world_tool(), seed, branches="all")
         reachable = bool(result.reachable)
         branch = int(result.branch)
         joints = self._normalise(result.joints) if reachable else seed
@@ -248,7 +246,7 @@ class Planner:
         """Draw another within-limits solution of the same target (the solution selector)."""
         if branch not in state.candidates:
             raise ValueError(f"branch {branch} is not a within-limits solution of this target: {state.candidates}")
-        result = self.robot.ik(state.target.T_world_tool(), np.asarray(state.joints_rad), **_ALL_BRANCHES)
+        result = self.robot.ik(state.target.T_world_tool(), np.asarray(state.joints_rad), branches="all")
         joints = self._normalise(result.solutions[branch])
         return dataclasses.replace(
             state,
@@ -284,7 +282,7 @@ class Planner:
     def _fk_state(self, q: NDArray[np.float64], previous: TargetPose | None, mode: Mode) -> ViewerState:
         T = self.robot.fk(q)
         target = TargetPose.from_T_world_tool(T, previous)
-        result = self.robot.ik(T, q, **_ALL_BRANCHES)
+        result = self.robot.ik(T, q, branches="all")
         excess = self.robot.limit_excess(q)
         inside = bool(np.all(excess == 0.0))
         if inside:

@@ -9,7 +9,6 @@ everywhere (and declared in OpenAPI), only the per-item Python work is skipped.
 
 from __future__ import annotations
 
-import inspect
 from typing import Any
 
 import numpy as np
@@ -45,13 +44,11 @@ BATCH_MODELS = (FKBatchRequest, IKBatchRequest)
 
 _FK_BATCH = TypeAdapter(LeanFKBatchRequest)
 _IK_BATCH = TypeAdapter(LeanIKBatchRequest)
-_IK_HAS_BRANCHES = "branches" in inspect.signature(Robot.ik).parameters
 
 
 def _solve(robot: Robot, T: np.ndarray, seed: np.ndarray | None, all_solutions: bool):
-    if _IK_HAS_BRANCHES:  # the core can skip branches the limits exclude unless all are asked for
-        return robot.ik(T, seed, branches="all" if all_solutions else "feasible")
-    return robot.ik(T, seed)
+    # The core skips branches the limits exclude unless every branch is asked for.
+    return robot.ik(T, seed, branches="all" if all_solutions else "feasible")
 
 
 def _body_schema(model: type) -> dict[str, Any]:
