@@ -11,7 +11,6 @@ import math
 import numpy as np
 import pytest
 
-from app.viewer.state import _ALL_BRANCHES as ALL_BRANCHES
 from app.viewer.state import (
     TARGET_FIELDS,
     Mode,
@@ -266,7 +265,7 @@ def test_solution_selector_offers_within_limits_branches_and_keeps_the_choice():
 
 def test_ghosts_are_the_other_solvable_branches(robot, planner):
     state = planner.initial()
-    result = robot.ik(state.target.T_world_tool(), np.array(state.joints_rad), **ALL_BRANCHES)
+    result = robot.ik(state.target.T_world_tool(), np.array(state.joints_rad), branches="all")
     solvable = set(np.flatnonzero(result.solvable))
     assert {g.branch for g in state.ghosts} == solvable - {state.branch}
     for ghost in state.ghosts:
