@@ -70,9 +70,13 @@ def peak_memory_mib(count: int, branches: str) -> tuple[float, float]:
         out = subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, text=True).stdout
         return json.loads(out.strip().splitlines()[-1])["maxrss_kib"] / 1024
 
-    solve = f"import sys; sys.path.insert(0, {sys.path[0]!r}); import bench_core; bench_core._peak_memory_child({count}, {branches!r})"
+    here = sys.path[0]
+    solve = (
+        f"import sys; sys.path.insert(0, {here!r}); import bench_core; "
+        f"bench_core._peak_memory_child({count}, {branches!r})"
+    )
     idle = (
-        f"import sys, json; sys.path.insert(0, {sys.path[0]!r}); import bench_core; "
+        f"import sys, json; sys.path.insert(0, {here!r}); import bench_core; "
         "print(json.dumps({'maxrss_kib': bench_core._vm_hwm_kib()}))"
     )
     return run(solve), run(idle)
