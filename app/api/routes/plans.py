@@ -18,17 +18,14 @@ from fastapi.responses import JSONResponse
 from app.api.deps import JSON_BODY, RobotDep
 from app.api.routes.poses import Limit, Offset, StoreDep, store_errors
 from app.core.errors import PROBLEM_JSON, PROBLEM_TYPE_PREFIX, field_problem, problem_responses
+from app.plans_service import plan_trajectory_of, refusal_info
 from app.schemas_plans import PlanCreate, PlanOut, PlanPage, TrajectoryRequest, TrajectoryResponse
-from app.store import PlanRecord, PlanStepInput, PoseRecord
+from app.store import PlanRecord, PlanStepInput
 from hydm_core import (
     HydmError,
-    PlanStep,
     Trajectory,
     TrajectoryError,
     TrajectoryOptions,
-    euler_zyz_to_matrix,
-    make_transform,
-    plan_trajectory,
 )
 
 router = APIRouter(prefix="/v1/plans", tags=["plans"])
@@ -121,36 +118,9 @@ def delete_plan(plan_id: int, store: StoreDep) -> Response:
 
 
 # ------------------------------------------------------------------ trajectory
-def _core_steps(plan: PlanRecord, poses: tuple[PoseRecord, ...]) -> list[PlanStep]:
-    steps = []
-    for step, pose in zip(plan.steps, poses, strict=True):
-        T = make_transform(euler_zyz_to_matrix(np.radians(pose.euler_zyz_deg)), np.asarray(pose.position_mm))
-        steps.append(
-            PlanStep(
-                T,
-                step.motion,  # type: ignore[arg-type]
-                joints_rad=np.radians(pose.joints_deg),
-                speed=1.0 if step.speed is None else step.speed,
-                tcp_speed_mm_s=step.tcp_speed_mm_s,
-            )
-        )
-    return steps
-
-
 def _refusal(exc: TrajectoryError, plan: PlanRecord) -> JSONResponse:
+    refusal = refusal_info(exc, plan)
     step = plan.steps[exc.step]
-    position = exc.position_mm
-    euler = exc.euler_zyz_deg
-    refusal = {
-        "step": exc.step,
-        "pose_id": step.pose_id,
-        "pose_name": step.pose_name,
-        "point": exc.point,
-        "reason": exc.reason,
-        "message": exc.detail,
-        "position_mm": None if position is None else list(position),
-        "euler_zyz_deg": None if euler is None else list(euler),
-    }
     where = f"step {exc.step} ({step.pose_name!r})" + ("" if exc.point is None else f", point {exc.point}")
     body = {
         "type": PROBLEM_TYPE_PREFIX + "trajectory-refused",
@@ -264,7 +234,7 @@ def plan_trajectory_route(
     )
     start = None if body.start_joints_deg is None else np.radians(body.start_joints_deg)
     try:
-        trajectory = plan_trajectory(robot, _core_steps(plan, poses), start_joints_rad=start, options=options)
+        trajectory = plan_trajectory_of(robot, plan, poses, options=options, start_joints_rad=start)
     except TrajectoryError as exc:
         return _refusal(exc, plan)
     except HydmError as exc:  # the only other input the core checks: the start joints

@@ -18,6 +18,7 @@ from fastapi import APIRouter, Depends, Query, Request, Response
 from app.api.convert import pose_matrix
 from app.api.deps import JSON_BODY, RobotDep
 from app.core.errors import PROBLEM_TYPE_PREFIX, ProblemError, field_problem, problem_responses
+from app.plans_service import UnreachablePoseError, solve_pose
 from app.schemas_plans import MAX_PAGE, PoseCreate, PoseOut, PosePage
 from app.store import (
     DuplicateNameError,
@@ -28,7 +29,6 @@ from app.store import (
     PoseRecord,
     Store,
 )
-from hydm_core import matrix_to_euler_zyz
 
 router = APIRouter(prefix="/v1/poses", tags=["poses"])
 
@@ -77,24 +77,22 @@ def pose_out(record: PoseRecord) -> dict[str, Any]:
 
 
 def _solve(robot: RobotDep, body: PoseCreate) -> dict[str, Any]:
-    """The stored fields of a request: position, z-y-z Euler angles [deg] and the IK joints [deg]."""
+    """The stored fields of a request: position, z-y-z Euler angles [deg] and the IK joints [deg].
+
+    The rule (reachable only; Euler angles as given stored verbatim) is :func:`app.plans_service.solve_pose`,
+    shared with the viewer.
+    """
     T = pose_matrix(body.pose, ("body", "pose"))
     seed = None if body.seed_deg is None else np.radians(body.seed_deg)
-    result = robot.ik(T, seed=seed)
-    if not bool(result.reachable):
+    try:
+        return solve_pose(robot, T, seed, body.pose.euler_zyz_deg).fields()
+    except UnreachablePoseError as exc:
         raise ProblemError(
             422,
-            f"pose: cannot save an unreachable pose: {result.message()}",
+            f"pose: {exc}",
             type_=PROBLEM_TYPE_PREFIX + "unreachable",
-            errors=[{"loc": ["body", "pose"], "msg": result.message(), "type": result.code()}],
-        )
-    # Euler angles as given are stored verbatim; other orientation forms are converted.
-    euler = body.pose.euler_zyz_deg
-    return {
-        "position_mm": T[:3, 3].tolist(),
-        "euler_zyz_deg": list(euler) if euler is not None else np.degrees(matrix_to_euler_zyz(T[:3, :3])).tolist(),
-        "joints_deg": np.degrees(result.joints).tolist(),
-    }
+            errors=[{"loc": ["body", "pose"], "msg": exc.reason, "type": exc.code}],
+        ) from None
 
 
 @router.post(
