@@ -54,6 +54,13 @@ async def landing(request: Request) -> HTMLResponse:
     source = "" if robot is None else ("the default robot file" if robot.source == "default" else "a user file")
     page = Template((STATIC_DIR / "index.html").read_text(encoding="utf-8")).safe_substitute(
         root=html.escape(_root(request)),
+        base_url=html.escape(str(request.base_url).rstrip("/")),
+        lengths_note=(
+            "The default link lengths are illustrative, not HydM's: the paper prints none. "
+            "Point HYDM_ROBOT_FILE at your arm's file."
+            if robot is not None and robot.source == "default"
+            else ""
+        ),
         status="ready" if robot is not None else "starting (robot model not loaded)",
         status_class="ok" if robot is not None else "down",
         version=html.escape(hydm_core.__version__),
