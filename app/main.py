@@ -79,10 +79,32 @@ def _openapi(app: FastAPI, settings: Settings) -> Callable[[], dict[str, Any]]:
                 components.setdefault(model.__name__, model_schema)
             components["FKBatchRequest"]["properties"]["joints_deg"]["maxItems"] = settings.max_batch
             components["IKBatchRequest"]["properties"]["poses"]["maxItems"] = settings.max_batch
+            components["VerifyRequest"]["properties"]["samples"]["maximum"] = settings.max_verify_samples
+            _integer_bounds(schema)
             app.openapi_schema = schema
         return app.openapi_schema
 
     return build
+
+
+def _integer_bounds(node: Any) -> None:
+    """Integral bounds of ``integer`` schemas back to ints, in place.
+
+    FastAPI's OpenAPI model stores ``minimum``/``maximum`` as floats, so ``ge=1`` on an
+    int became ``minimum: 1.0`` and generators (schemathesis) then send ``8198.0``,
+    which the strict integer fields rightly refuse.
+    """
+    if isinstance(node, dict):
+        if node.get("type") == "integer":
+            for key in ("minimum", "maximum", "exclusiveMinimum", "exclusiveMaximum"):
+                value = node.get(key)
+                if isinstance(value, float) and value.is_integer():
+                    node[key] = int(value)
+        for child in node.values():
+            _integer_bounds(child)
+    elif isinstance(node, list):
+        for child in node:
+            _integer_bounds(child)
 
 
 def create_app(settings: Settings | None = None, robot: Robot | None = None) -> FastAPI:

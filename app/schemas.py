@@ -15,7 +15,7 @@ route decoration time.
 
 from typing import Annotated, Literal, NotRequired
 
-from pydantic import BaseModel, ConfigDict, Field, model_validator, with_config
+from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, model_validator, with_config
 from pydantic_core import PydanticCustomError
 from typing_extensions import TypedDict
 
@@ -47,6 +47,14 @@ class ResponseModel(BaseModel):
 Millimetre = Annotated[float, Field(strict=True, allow_inf_nan=False, ge=-MAX_ABS_POSITION_MM, le=MAX_ABS_POSITION_MM)]
 Degree = Annotated[float, Field(strict=True, allow_inf_nan=False, ge=-MAX_ABS_ANGLE_DEG, le=MAX_ABS_ANGLE_DEG)]
 UnitEntry = Annotated[float, Field(strict=True, allow_inf_nan=False, ge=-MAX_ABS_UNIT, le=MAX_ABS_UNIT)]
+
+def _integral_float_to_int(value: object) -> object:
+    # JSON Schema's "integer" includes 3.0 (OpenAPI generators send it); 3.5, "3" and true stay refused.
+    return int(value) if isinstance(value, float) and value.is_integer() else value
+
+
+WholeNumber = Annotated[int, BeforeValidator(_integral_float_to_int), Field(strict=True)]
+"""A request integer: a JSON number without a fractional part (``3`` or ``3.0``)."""
 
 JointsDeg = Annotated[
     list[Degree],
@@ -107,7 +115,10 @@ class Pose(StrictModel):
             "examples": [
                 {"position_mm": [1200.0, 150.0, 900.0], "euler_zyz_deg": [15.0, 120.0, -30.0]},
                 {"position_mm": [1200.0, 150.0, 900.0], "quaternion_wxyz": [0.0, 0.0, 1.0, 0.0]},
-            ]
+            ],
+            # "Exactly one orientation" in the schema too (null counts as absent), so that
+            # clients and schema fuzzers know a pose with two orientations is invalid.
+            "oneOf": [{"required": [name], "properties": {name: {"type": "array"}}} for name in ORIENTATION_FIELDS],
         }
     )
 
@@ -264,14 +275,13 @@ class VerifyRequest(StrictModel):
 
     model_config = ConfigDict(json_schema_extra={"examples": [{"samples": 10000, "seed": 0}]})
 
-    samples: int = Field(
+    samples: WholeNumber = Field(
         10_000,
-        strict=True,
         ge=1,
         description="Number of random joint vectors [-]; at most HYDM_MAX_VERIFY_SAMPLES (422 beyond).",
         examples=[10000],
     )
-    seed: int = Field(0, strict=True, ge=0, le=2**63 - 1, description="Seed of the random generator [-].", examples=[0])
+    seed: WholeNumber = Field(0, ge=0, lt=2**63, description="Seed of the random generator [-].", examples=[0])
 
 
 # ------------------------------------------------------------------ responses

@@ -11,7 +11,7 @@ from typing import Annotated, Literal
 
 from pydantic import ConfigDict, Field
 
-from app.schemas import EulerZyzDeg, JointsDeg, Pose, PositionMm, ResponseModel, StrictModel
+from app.schemas import EulerZyzDeg, JointsDeg, Pose, PositionMm, ResponseModel, StrictModel, WholeNumber
 
 MAX_NAME_LENGTH = 200
 MAX_NOTE_LENGTH = 10_000
@@ -92,7 +92,7 @@ class PosePage(ResponseModel):
 class PlanStepIn(StrictModel):
     """Move to a saved pose."""
 
-    pose_id: int = Field(strict=True, ge=1, description="Id of a saved pose (422 if there is none).", examples=[1])
+    pose_id: WholeNumber = Field(ge=1, lt=2**63, description="Id of a saved pose (422 if there is none).", examples=[1])
     motion: Literal["joint", "linear"] = Field(
         "joint",
         description="joint: synchronised joint-space move (quintic profile); linear: straight TCP line with slerp. "

@@ -20,6 +20,7 @@ from fastapi.exceptions import RequestValidationError, ResponseValidationError
 from fastapi.responses import JSONResponse
 from pydantic import BaseModel, Field
 from starlette.exceptions import HTTPException as StarletteHTTPException
+from starlette.routing import Match
 
 from hydm_core import HydmError, NotARotationError
 
@@ -139,6 +140,24 @@ def _count(n: int) -> str:
     return f"{n} invalid field" + ("" if n == 1 else "s")
 
 
+_METHODS = ("GET", "HEAD", "POST", "PUT", "PATCH", "DELETE", "OPTIONS")
+
+
+def _allowed_methods(request: Request) -> str:
+    """The methods the request's path supports, for a 405's ``Allow`` (RFC 9110 §15.5.6).
+
+    Starlette lists only the methods of the first route on the path (here one route per
+    method), so every method is tried against the app's routes instead.
+    """
+    routes = request.app.router.routes
+    allowed = [
+        method
+        for method in _METHODS
+        if any(route.matches({**request.scope, "method": method})[0] is Match.FULL for route in routes)
+    ]
+    return ", ".join(allowed)
+
+
 def install_problem_handlers(app: FastAPI) -> None:
     """Register every exception handler on ``app``."""
 
@@ -158,7 +177,10 @@ def install_problem_handlers(app: FastAPI) -> None:
         detail = exc.detail if isinstance(exc.detail, str) else title
         if exc.status_code == 400:  # FastAPI's "There was an error parsing the body"
             detail = "The request body could not be parsed"
-        return problem_response(exc.status_code, detail, title=title, headers=getattr(exc, "headers", None))
+        headers = getattr(exc, "headers", None)
+        if exc.status_code == 405:
+            headers = {**(headers or {}), "Allow": _allowed_methods(request)}
+        return problem_response(exc.status_code, detail, title=title, headers=headers)
 
     @app.exception_handler(ProblemError)
     async def _problem(request: Request, exc: ProblemError) -> JSONResponse:

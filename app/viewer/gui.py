@@ -1,10 +1,9 @@
 """GUI wiring: the panels, their callbacks, and pushing a :class:`ViewerState` into them.
 
 Panels, top to bottom: Status, Target, Joints, Solution (only when several
-within-limits solutions exist), Display, Presets. Issue 5 adds a "Poses & plans"
-panel (save/load poses and plans); it goes after Presets at ``PANEL_ORDER
-["poses_and_plans"]`` and drives the viewer through the same
-:class:`ViewerActions` (``apply_target``/``apply_joints``) plus ``controller.state``.
+within-limits solutions exist), Display, Presets, Poses & plans
+(:class:`PlansPanel`: saved poses, building plans, previews; its logic is in
+``plans.py``, its actions in :class:`PlansActions`).
 
 No feedback loops: viser runs ``on_update`` callbacks synchronously for values set
 from Python, with ``event.client is None``. Every callback here acts only on
@@ -37,8 +36,10 @@ PANEL_ORDER = {
     "solution": 30,
     "display": 40,
     "presets": 50,
-    "poses_and_plans": 60,  # reserved for issue 5
+    "poses_and_plans": 60,
 }
+NO_ITEMS = "(none)"
+"""Option shown by an empty pose or plan dropdown."""
 TARGET_LABELS = {
     "x_mm": "x [mm]",
     "y_mm": "y [mm]",
@@ -69,6 +70,22 @@ class ViewerActions(Protocol):
     def set_ghosts_visible(self, visible: bool) -> None: ...
     def set_frames_visible(self, visible: bool) -> None: ...
     def set_workspace_visible(self, visible: bool) -> None: ...
+
+
+class PlansActions(Protocol):
+    """What the Poses & plans panel asks the viewer to do (implemented by ``ViewerController``)."""
+
+    def save_pose(self, name: str, note: str = "") -> object: ...
+    def recall_pose(self, name: str) -> object: ...
+    def delete_pose(self, name: str) -> object: ...
+    def add_plan_step(self, pose_name: str, motion: str, speed: float | None) -> object: ...
+    def remove_last_plan_step(self) -> object: ...
+    def clear_plan_steps(self) -> object: ...
+    def save_plan(self, name: str, note: str = "") -> object: ...
+    def preview_plan(self, name: str, speed_factor: float = 1.0) -> object: ...
+    def stop_preview(self) -> object: ...
+    def delete_plan(self, name: str) -> object: ...
+    def refresh_store(self) -> object: ...
 
 
 def _from_browser(event: viser.GuiEvent) -> bool:
@@ -221,3 +238,102 @@ def joints_markdown(state: ViewerState) -> str:
             margin = f"{r.margin_deg:.1f}°"
         rows.append(f"| {r.name} | {r.value_deg:.1f}° | {limits} | {margin} |")
     return "\n".join(rows)
+
+
+class PlansPanel:
+    """The "Poses & plans" folder: save/recall/delete poses, build and save plans, preview/stop/delete plans.
+
+    Without a store (``enabled=False``) the panel only says how to get one.
+    """
+
+    def __init__(self, gui: viser.GuiApi, actions: PlansActions, enabled: bool = True) -> None:
+        self.gui = gui
+        self.actions = actions
+        with gui.add_folder("Poses & plans", order=PANEL_ORDER["poses_and_plans"]) as self.folder:
+            self.message = gui.add_markdown("", order=0)
+            if not enabled:
+                self.message.content = "_No store open: start with `hydm viewer` or `hydm serve`._"
+                return
+            # Saving the current target
+            self.pose_name = gui.add_text("Pose name", "", hint="unique name of the pose to save", order=1)
+            self.pose_note = gui.add_text("Note", "", hint="free text, optional", order=2)
+            self.save_pose_button = gui.add_button(
+                "Save current target", hint="only a reachable target can be saved", order=3
+            )
+            # Saved poses
+            self.pose = gui.add_dropdown("Saved pose", (NO_ITEMS,), order=4)
+            self.recall_button = gui.add_button("Recall pose", hint="move the target to the saved pose", order=5)
+            self.delete_pose_button = gui.add_button(
+                "Delete pose", color="red", hint="refused while a plan uses the pose", order=6
+            )
+            # Building a plan from saved poses
+            self.motion = gui.add_dropdown(
+                "Motion", ("joint", "linear"), initial_value="joint", hint="how to move to the step's pose", order=7
+            )
+            self.speed = gui.add_number(
+                "Speed", 1.0, min=0.05, max=1.0, step=0.05, hint="fraction of the joint speed limits", order=8
+            )
+            self.add_step_button = gui.add_button("Add step (saved pose)", order=9)
+            self.remove_step_button = gui.add_button("Remove last step", order=10)
+            self.draft = gui.add_markdown("", order=11)
+            self.plan_name = gui.add_text("Plan name", "", hint="unique name of the plan to save", order=12)
+            self.save_plan_button = gui.add_button("Save plan", order=13)
+            # Saved plans
+            self.plan = gui.add_dropdown("Plan", (NO_ITEMS,), order=14)
+            self.preview_speed = gui.add_number(
+                "Preview speed ×", 1.0, min=0.1, max=20.0, step=0.1, hint="1 = real time", order=15
+            )
+            self.preview_button = gui.add_button("Preview plan", hint="animate the arm, draw the TCP path", order=16)
+            self.stop_button = gui.add_button("Stop preview", order=17)
+            self.delete_plan_button = gui.add_button("Delete plan", color="red", order=18)
+            self.preview = gui.add_markdown("", order=19)
+
+        def on(button, action):
+            button.on_click(lambda event: _from_browser(event) and action())
+
+        on(self.save_pose_button, lambda: actions.save_pose(self.pose_name.value, self.pose_note.value))
+        on(self.recall_button, lambda: actions.recall_pose(self.pose.value))
+        on(self.delete_pose_button, lambda: actions.delete_pose(self.pose.value))
+        on(
+            self.add_step_button,
+            lambda: actions.add_plan_step(self.pose.value, self.motion.value, float(self.speed.value)),
+        )
+        on(self.remove_step_button, actions.remove_last_plan_step)
+        on(self.save_plan_button, lambda: actions.save_plan(self.plan_name.value))
+        on(self.preview_button, lambda: actions.preview_plan(self.plan.value, float(self.preview_speed.value)))
+        on(self.stop_button, actions.stop_preview)
+        on(self.delete_plan_button, lambda: actions.delete_plan(self.plan.value))
+
+    # ------------------------------------------------------------- showing
+    @staticmethod
+    def _set_options(dropdown, names: Sequence[str], select: str | None = None) -> None:
+        options = tuple(names) or (NO_ITEMS,)
+        current = dropdown.value
+        if tuple(dropdown.options) != options:
+            dropdown.options = options
+        if select in options:
+            dropdown.value = select
+        elif current in options:
+            dropdown.value = current
+        else:
+            dropdown.value = options[0]
+
+    def show_lists(
+        self,
+        pose_names: Sequence[str],
+        plan_names: Sequence[str],
+        select_pose: str | None = None,
+        select_plan: str | None = None,
+    ) -> None:
+        """Options of the pose and plan dropdowns (keeping the selection when it still exists)."""
+        self._set_options(self.pose, pose_names, select_pose)
+        self._set_options(self.plan, plan_names, select_plan)
+
+    def show_message(self, text: str) -> None:
+        self.message.content = text
+
+    def show_draft(self, text: str) -> None:
+        self.draft.content = text
+
+    def show_preview(self, text: str) -> None:
+        self.preview.content = text

@@ -11,6 +11,8 @@ from pathlib import Path
 import viser
 
 from app.core.config import Settings
+from app.core.security import warn_if_viewer_exposed
+from app.store import Store, StoreError
 from hydm_core import HydmError, Robot
 
 from .controller import ViewerController
@@ -19,11 +21,13 @@ from .presets import PresetFileError, load_presets
 
 @dataclass
 class RunningViewer:
-    """A started viewer: its server, controller and URL. ``stop()`` shuts it down."""
+    """A started viewer: its server, controller and URL. ``stop()`` shuts it down (and closes a store it opened)."""
 
     server: viser.ViserServer
     controller: ViewerController
     host: str
+    store: Store | None = None
+    owns_store: bool = False
 
     @property
     def port(self) -> int:
@@ -34,7 +38,10 @@ class RunningViewer:
         return f"http://{self.host}:{self.port}/"
 
     def stop(self) -> None:
+        self.controller.close()
         self.server.stop()
+        if self.owns_store and self.store is not None:
+            self.store.close()
 
 
 def start_viewer(
@@ -43,22 +50,39 @@ def start_viewer(
     robot: Robot | None = None,
     presets_path: str | Path | None = None,
     verbose: bool = False,
+    data_dir: str | Path | None = None,
+    store: Store | None = None,
 ) -> RunningViewer:
     """Start a viewer server in background threads and return at once.
 
     ``port=0`` picks a free port. viser moves on to the next free port when the
     one asked for is taken, so read the real one from ``RunningViewer.port``.
+
+    The Poses & plans panel works on ``store``, or on a :class:`Store` opened here on
+    ``data_dir`` (closed by ``stop()``); with neither it is disabled. The viewer's
+    writes go straight to the store: they are not protected by the API's key, which
+    is why the viewer binds to loopback by default (``docs/viewer.md``).
     """
     robot = Robot.default() if robot is None else robot
     presets = load_presets(presets_path)
-    server = viser.ViserServer(host=host, port=port, verbose=verbose)
+    owns_store = store is None and data_dir is not None
+    if owns_store:
+        store = Store(data_dir)
+    try:
+        server = viser.ViserServer(host=host, port=port, verbose=verbose)
+    except BaseException:
+        if owns_store:
+            store.close()
+        raise
     try:
         server.gui.configure_theme(control_width="large")
-        controller = ViewerController(server, robot, presets)
+        controller = ViewerController(server, robot, presets, store=store)
     except BaseException:
         server.stop()
+        if owns_store:
+            store.close()
         raise
-    return RunningViewer(server, controller, host)
+    return RunningViewer(server, controller, host, store, owns_store)
 
 
 @contextmanager
@@ -92,11 +116,13 @@ def run_viewer(
             host=settings.viewer_host if host is None else host,
             port=settings.viewer_port if port is None else port,
             robot=robot,
+            data_dir=settings.data_dir,
         )
-    except (HydmError, PresetFileError, OSError) as exc:
+    except (HydmError, PresetFileError, StoreError, OSError) as exc:
         print(f"hydm viewer: {exc}", flush=True)
         return 2
     print(f"HydM viewer ({robot.name}): {viewer.url}", flush=True)
+    warn_if_viewer_exposed(viewer.host, settings)
     with stop_on_signals(stop):
         try:
             while not stop.wait(0.5):

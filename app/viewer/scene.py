@@ -15,6 +15,10 @@ the previous one, so a node's pose is the link transform ``T_{i-1,i}``::
     /target_gizmo                      the draggable transform controls
     /ghosts/b<k>                       branch k of the target drawn as a faint arm
     /workspace                         sampled reachable TCP positions
+    /plan/path                         a previewed plan's TCP path (sampled trajectory)
+    /plan/waypoints                    the TCP at each step's pose
+    /plan/refused                      a refused plan: the failing segment up to the failing point (red)
+    /plan/refused_point                the failing point (red ball)
 
 Link solids are sized from the robot: the link from frame {k} to {k+1} is the
 common normal ``a_k`` along ``x_k`` (a box) and the offset ``d_{k+1}`` along
@@ -46,6 +50,10 @@ TARGET_BAD_COLOR = (220, 40, 40)
 GHOST_WITHIN_COLOR = (120, 150, 210)
 GHOST_OUTSIDE_COLOR = (235, 110, 150)
 WORKSPACE_SAMPLES = 20_000
+PLAN_PATH_COLOR = (20, 170, 230)
+WAYPOINT_COLOR = (250, 250, 250)
+REFUSED_COLOR = TARGET_BAD_COLOR
+PLAN_NODES = ("/plan/path", "/plan/waypoints", "/plan/refused", "/plan/refused_point")
 _MIN_SEGMENT_MM = 1.0
 
 
@@ -115,6 +123,7 @@ class ArmScene:
         ]
         self.ghosts_enabled = True
         self.workspace: viser.PointCloudHandle | None = None
+        self.plan_nodes: dict[str, object] = {}
         self.show(state)
 
     # ------------------------------------------------------------- building
@@ -243,6 +252,48 @@ class ArmScene:
             )
         if self.workspace is not None:
             self.workspace.visible = bool(visible)
+
+    # ---------------------------------------------------------- plan overlay
+    def _polyline(self, name: str, points_mm: NDArray[np.float64], color: tuple[int, int, int], thickness: float):
+        points = np.asarray(points_mm, dtype=np.float64) / MM_PER_M
+        segments = np.stack([points[:-1], points[1:]], axis=1).astype(np.float32)  # (N-1, 2, 3)
+        colors = np.broadcast_to(np.array(color, np.uint8), segments.shape).copy()
+        self.plan_nodes[name] = self.scene.add_line_segments(name, segments, colors, thickness=thickness)
+
+    def _balls(self, name: str, points_mm: NDArray[np.float64], color: tuple[int, int, int], radius: float):
+        points = (np.asarray(points_mm, dtype=np.float64) / MM_PER_M).astype(np.float32)
+        self.plan_nodes[name] = self.scene.add_point_cloud(
+            name, points, colors=color, point_size=2 * radius, point_shape="circle"
+        )
+
+    def clear_plan(self) -> None:
+        """Remove the plan overlay (path, waypoints, refusal)."""
+        for handle in self.plan_nodes.values():
+            handle.remove()
+        self.plan_nodes = {}
+
+    def show_plan_path(self, path_mm: NDArray[np.float64], waypoints_mm: NDArray[np.float64]) -> None:
+        """Draw a previewed plan: the TCP path (N, 3) [mm] as a polyline and the waypoints (K, 3) [mm]."""
+        self.clear_plan()
+        if len(path_mm) >= 2:
+            self._polyline("/plan/path", path_mm, PLAN_PATH_COLOR, 0.35 * self.radius_m)
+        self._balls("/plan/waypoints", waypoints_mm, WAYPOINT_COLOR, 0.35 * self.radius_m)
+
+    def show_plan_refusal(
+        self, ok_path_mm: NDArray[np.float64], refused_path_mm: NDArray[np.float64], point_mm: NDArray[np.float64]
+    ) -> None:
+        """Draw a refused plan: the feasible prefix (K, 3), the failing segment in red up to the failing point."""
+        self.clear_plan()
+        if len(ok_path_mm) >= 2:
+            self._polyline("/plan/path", ok_path_mm, PLAN_PATH_COLOR, 0.35 * self.radius_m)
+        if len(refused_path_mm) >= 2 and np.linalg.norm(refused_path_mm[-1] - refused_path_mm[0]) > 1e-9:
+            self._polyline("/plan/refused", refused_path_mm, REFUSED_COLOR, 0.5 * self.radius_m)
+        self.plan_nodes["/plan/refused_point"] = self.scene.add_icosphere(
+            "/plan/refused_point",
+            radius=0.6 * self.radius_m,
+            color=REFUSED_COLOR,
+            position=tuple(np.asarray(point_mm, dtype=np.float64) / MM_PER_M),
+        )
 
     def on_gizmo(self, callback: Callable[[viser.TransformControlsEvent], None]) -> None:
         """Register ``callback`` for gizmo drags (browser-originated)."""

@@ -206,18 +206,21 @@ class Planner:
         return self.set_mode(state, Mode.IK)
 
     # ------------------------------------------------------------ IK inputs
-    def set_target(self, state: ViewerState, target: TargetPose) -> ViewerState:
+    def set_target(self, state: ViewerState, target: TargetPose, seed_rad: ArrayLike | None = None) -> ViewerState:
         """New target: solve IK (seeded with the drawn arm, so the branch is kept when possible).
+
+        ``seed_rad`` (6,) [rad] seeds the IK instead (a recalled pose: its saved joints).
 
         Reachable: the arm moves to the within-limits solution nearest the drawn one.
         Unreachable: the arm stays, the status carries the core's explanation.
         In FK mode a new target switches to IK mode (the target is being driven).
         """
         seed = np.asarray(state.joints_rad)
-        result = self.robot.ik(target.T_world_tool(), seed, branches="all")
+        ik_seed = seed if seed_rad is None else np.asarray(seed_rad, dtype=np.float64)
+        result = self.robot.ik(target.T_world_tool(), ik_seed, branches="all")
         reachable = bool(result.reachable)
         branch = int(result.branch)
-        joints = self._normalise(result.joints) if reachable else seed
+        joints = self.normalise(result.joints) if reachable else seed
         ghosts = self._ghosts(result, branch if reachable else -1)
         message = result.message()
         text = message if reachable else f"{message}. The arm stays at its last reachable pose."
@@ -247,7 +250,7 @@ class Planner:
         if branch not in state.candidates:
             raise ValueError(f"branch {branch} is not a within-limits solution of this target: {state.candidates}")
         result = self.robot.ik(state.target.T_world_tool(), np.asarray(state.joints_rad), branches="all")
-        joints = self._normalise(result.solutions[branch])
+        joints = self.normalise(result.solutions[branch])
         return dataclasses.replace(
             state,
             joints_rad=tuple(float(v) for v in joints),
@@ -308,7 +311,7 @@ class Planner:
             readouts=self._readouts(q),
         )
 
-    def _normalise(self, q: ArrayLike) -> NDArray[np.float64]:
+    def normalise(self, q: ArrayLike) -> NDArray[np.float64]:
         """Continuous joints wrapped into ``[lower, lower + 360 deg)``, so their slider can show them."""
         q = np.array(q, dtype=np.float64)
         lower = self.robot.limits_rad[:, 0]

@@ -16,7 +16,7 @@ from fastapi import APIRouter, Request, Response
 from fastapi.responses import JSONResponse
 
 from app.api.deps import JSON_BODY, RobotDep
-from app.api.routes.poses import Limit, Offset, StoreDep, store_errors
+from app.api.routes.poses import Limit, Offset, StoreDep, StoreId, store_errors
 from app.core.errors import PROBLEM_JSON, PROBLEM_TYPE_PREFIX, field_problem, problem_responses
 from app.plans_service import plan_trajectory_of, refusal_info
 from app.schemas_plans import PlanCreate, PlanOut, PlanPage, TrajectoryRequest, TrajectoryResponse
@@ -28,7 +28,7 @@ from hydm_core import (
     TrajectoryOptions,
 )
 
-router = APIRouter(prefix="/v1/plans", tags=["plans"])
+router = APIRouter(prefix="/v1/plans", tags=["plans"], responses=problem_responses(400, 422))
 
 CSV_COLUMNS = (
     "t_s",
@@ -90,7 +90,7 @@ def list_plans(store: StoreDep, limit: Limit = 100, offset: Offset = 0) -> PlanP
 
 
 @router.get("/{plan_id}", summary="One plan", responses=problem_responses(404))
-def get_plan(plan_id: int, store: StoreDep) -> PlanOut:
+def get_plan(plan_id: StoreId, store: StoreDep) -> PlanOut:
     """The plan with this id and its steps; 404 if there is none."""
     with store_errors():
         return PlanOut.model_validate(plan_out(store.get_plan(plan_id)))
@@ -102,7 +102,7 @@ def get_plan(plan_id: int, store: StoreDep) -> PlanOut:
     dependencies=JSON_BODY,
     responses=problem_responses(404, 409, 415, 422),
 )
-def replace_plan(plan_id: int, body: PlanCreate, store: StoreDep) -> PlanOut:
+def replace_plan(plan_id: StoreId, body: PlanCreate, store: StoreDep) -> PlanOut:
     """Replace name, steps and note in one transaction."""
     with store_errors():
         record = store.update_plan(plan_id, name=body.name, note=body.note, steps=_steps(body))
@@ -110,7 +110,7 @@ def replace_plan(plan_id: int, body: PlanCreate, store: StoreDep) -> PlanOut:
 
 
 @router.delete("/{plan_id}", status_code=204, summary="Delete a plan", responses=problem_responses(404))
-def delete_plan(plan_id: int, store: StoreDep) -> Response:
+def delete_plan(plan_id: StoreId, store: StoreDep) -> Response:
     """Delete the plan (its poses stay)."""
     with store_errors():
         store.delete_plan(plan_id)
@@ -205,7 +205,7 @@ def _json(trajectory: Trajectory, plan: PlanRecord) -> dict[str, Any]:
     },
 )
 def plan_trajectory_route(
-    plan_id: int, robot: RobotDep, store: StoreDep, request: Request, body: TrajectoryRequest | None = None
+    plan_id: StoreId, robot: RobotDep, store: StoreDep, request: Request, body: TrajectoryRequest | None = None
 ) -> Response:
     """Sample the plan at ``rate_hz`` through every step's pose.
 

@@ -13,7 +13,7 @@ from contextlib import contextmanager
 from typing import Annotated, Any
 
 import numpy as np
-from fastapi import APIRouter, Depends, Query, Request, Response
+from fastapi import APIRouter, Depends, Path, Query, Request, Response
 
 from app.api.convert import pose_matrix
 from app.api.deps import JSON_BODY, RobotDep
@@ -30,7 +30,7 @@ from app.store import (
     Store,
 )
 
-router = APIRouter(prefix="/v1/poses", tags=["poses"])
+router = APIRouter(prefix="/v1/poses", tags=["poses"], responses=problem_responses(400, 422))
 
 
 def get_store(request: Request) -> Store:
@@ -42,8 +42,11 @@ def get_store(request: Request) -> Store:
 
 
 StoreDep = Annotated[Store, Depends(get_store)]
+# SQLite integers are signed 64-bit: larger ids or offsets made sqlite3 raise OverflowError (a 500).
+# lt=2**63 (not le=2**63 - 1): OpenAPI keeps bounds as floats, and 2**63 is exact as a float.
 Limit = Annotated[int, Query(ge=1, le=MAX_PAGE, description="Page size [items].")]
-Offset = Annotated[int, Query(ge=0, description="Items to skip [items].")]
+Offset = Annotated[int, Query(ge=0, lt=2**63, description="Items to skip [items].")]
+StoreId = Annotated[int, Path(ge=1, lt=2**63, description="Store id.")]
 
 
 @contextmanager
@@ -124,7 +127,7 @@ def list_poses(store: StoreDep, limit: Limit = 100, offset: Offset = 0) -> PoseP
 
 
 @router.get("/{pose_id}", summary="One saved pose", responses=problem_responses(404))
-def get_pose(pose_id: int, store: StoreDep) -> PoseOut:
+def get_pose(pose_id: StoreId, store: StoreDep) -> PoseOut:
     """The pose with this id; 404 if there is none."""
     with store_errors():
         return PoseOut.model_validate(pose_out(store.get_pose(pose_id)))
@@ -136,7 +139,7 @@ def get_pose(pose_id: int, store: StoreDep) -> PoseOut:
     dependencies=JSON_BODY,
     responses=problem_responses(404, 409, 415, 422),
 )
-def replace_pose(pose_id: int, body: PoseCreate, robot: RobotDep, store: StoreDep) -> PoseOut:
+def replace_pose(pose_id: StoreId, body: PoseCreate, robot: RobotDep, store: StoreDep) -> PoseOut:
     """Replace name, pose (joints solved again) and note. Plans using the pose follow it."""
     with store_errors():
         store.get_pose(pose_id)  # 404 before a possible 422 for the pose
@@ -146,7 +149,7 @@ def replace_pose(pose_id: int, body: PoseCreate, robot: RobotDep, store: StoreDe
 
 
 @router.delete("/{pose_id}", status_code=204, summary="Delete a saved pose", responses=problem_responses(404, 409))
-def delete_pose(pose_id: int, store: StoreDep) -> Response:
+def delete_pose(pose_id: StoreId, store: StoreDep) -> Response:
     """Delete the pose; 409 (naming the plans) while a plan uses it."""
     with store_errors():
         store.delete_pose(pose_id)

@@ -1,0 +1,317 @@
+"""The "Poses & plans" panel's logic: saved poses, the plan being built, previews. No viser.
+
+Everything goes through the shared store (:class:`app.store.Store`, the same
+SQLite file the REST API uses) and the rules in :mod:`app.plans_service` (the
+same functions the API routes call), so the viewer and the API cannot disagree:
+
+* saving a pose: reachable only (:func:`app.plans_service.save_pose`), unique name (the store);
+* deleting a pose a plan uses: refused (the store's :class:`PoseInUseError`);
+* a plan's trajectory: :func:`app.plans_service.plan_trajectory_of` with the API's
+  default options, exactly what ``POST /v1/plans/{id}/trajectory`` computes.
+
+Every action returns an :class:`Outcome` (ok + a message for the panel) instead of
+raising for the operator's mistakes. A preview is a :class:`Preview` (samples to
+animate, the TCP path) or a :class:`Refusal` (the path up to the failing point, the
+point, and the reason). Playback time is explicit (:meth:`Preview.sample_at`), so
+tests drive the clock by hand.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from app.plans_service import EmptyPlanError, UnreachablePoseError, plan_trajectory_of, refusal_info, save_pose
+from app.store import (
+    MOTIONS,
+    DuplicateNameError,
+    InvalidRecordError,
+    MissingPoseError,
+    NotFoundError,
+    PlanRecord,
+    PlanStepInput,
+    PoseInUseError,
+    PoseRecord,
+    Store,
+    StoreError,
+)
+from hydm_core import Robot, Trajectory, TrajectoryError, TrajectoryOptions
+
+from .state import TargetPose
+
+PREVIEW_OPTIONS = TrajectoryOptions()
+"""Sampling of previews: the core's defaults, which are also ``POST /v1/plans/{id}/trajectory``'s defaults."""
+LIST_PAGE = 1000
+"""Page size used to read every pose or plan name (the store's largest page)."""
+
+
+@dataclass(frozen=True)
+class Outcome:
+    """The result of a panel action: ``ok`` and what the panel says about it."""
+
+    ok: bool
+    message: str
+    record: PoseRecord | PlanRecord | None = None
+
+
+@dataclass(frozen=True)
+class DraftStep:
+    """One step of the plan being built: go to pose ``pose_id`` by ``motion`` at ``speed`` (None: full)."""
+
+    pose_id: int
+    pose_name: str
+    motion: str = "joint"
+    speed: float | None = None
+
+    def label(self) -> str:
+        speed = "" if self.speed is None else f", speed {self.speed:g}"
+        return f"{self.pose_name} ({self.motion}{speed})"
+
+
+@dataclass(frozen=True)
+class PlanDraft:
+    """The plan being built in the panel (not yet stored): steps in order."""
+
+    steps: tuple[DraftStep, ...] = ()
+
+    def add(self, pose: PoseRecord, motion: str = "joint", speed: float | None = None) -> PlanDraft:
+        """This draft with a step to ``pose`` appended. ``speed`` 1 (or None) means full speed."""
+        if motion not in MOTIONS:
+            raise ValueError(f"motion: expected one of {', '.join(MOTIONS)}, got {motion!r}")
+        if speed is not None:
+            speed = float(speed)
+            if not (math.isfinite(speed) and 0 < speed <= 1):
+                raise ValueError(f"speed: must be in (0, 1], got {speed!r}")
+            if speed == 1.0:
+                speed = None
+        return PlanDraft((*self.steps, DraftStep(pose.id, pose.name, motion, speed)))
+
+    def remove_last(self) -> PlanDraft:
+        return PlanDraft(self.steps[:-1])
+
+    def inputs(self) -> list[PlanStepInput]:
+        """The steps as the store takes them."""
+        return [PlanStepInput(s.pose_id, s.motion, s.speed) for s in self.steps]
+
+    def markdown(self) -> str:
+        if not self.steps:
+            return "_No steps yet: pick a saved pose, a motion, and Add step._"
+        lines = [f"{i}. {s.label()}" + (" — start" if i == 0 else "") for i, s in enumerate(self.steps)]
+        return "\n".join(lines)
+
+
+@dataclass(frozen=True, eq=False)
+class Preview:
+    """A computed plan trajectory to animate and draw."""
+
+    plan: PlanRecord
+    trajectory: Trajectory
+
+    @property
+    def path_mm(self) -> NDArray[np.float64]:
+        """The sampled TCP positions (N, 3) [mm] (the polyline drawn in the scene)."""
+        return self.trajectory.position_mm
+
+    @property
+    def waypoints_mm(self) -> NDArray[np.float64]:
+        """The TCP at each step's pose (steps, 3) [mm]."""
+        return self.trajectory.position_mm[list(self.trajectory.waypoint_samples)]
+
+    def sample_at(self, elapsed_s: float, speed_factor: float = 1.0) -> int:
+        """Index of the sample to show ``elapsed_s`` [s] of wall time after the start, played ``speed_factor`` x."""
+        t = max(0.0, float(elapsed_s)) * float(speed_factor)
+        index = math.floor(t * self.trajectory.rate_hz + 1e-9)
+        return min(index, len(self.trajectory) - 1)
+
+    def done_at(self, elapsed_s: float, speed_factor: float = 1.0) -> bool:
+        """Whether the last sample has been reached at ``elapsed_s``."""
+        return self.sample_at(elapsed_s, speed_factor) >= len(self.trajectory) - 1
+
+    def joints_rad(self, index: int) -> NDArray[np.float64]:
+        return self.trajectory.joints_rad[index]
+
+    def markdown(self, index: int | None = None) -> str:
+        traj = self.trajectory
+        head = (
+            f"**Preview of {self.plan.name!r}**: {len(self.plan.steps)} steps, {traj.duration_s:.2f} s, "
+            f"TCP path {traj.path_length_mm:.0f} mm, {len(traj)} samples at {traj.rate_hz:g} Hz"
+        )
+        if index is None:
+            return head
+        return f"{head}\n\nt = {traj.t_s[index]:.2f} s (step {int(traj.step[index])})"
+
+
+@dataclass(frozen=True, eq=False)
+class Refusal:
+    """A plan the trajectory planner refuses, and where.
+
+    Attributes:
+        plan: the plan.
+        info: :func:`app.plans_service.refusal_info` (step, pose_id, pose_name, point, reason, message, pose).
+        ok_path_mm: the TCP path of the steps before the failing one (K, 3) [mm] (K = 0 when step 0 fails).
+        refused_path_mm: the failing segment's TCP path from its start to the failing point (2, 3) [mm]:
+            a straight line for a linear move (its IK points lie on it); for a joint move (its target
+            is unreachable) the chord to the target.
+        point_mm: the failing point (3,) [mm].
+    """
+
+    plan: PlanRecord
+    info: dict[str, Any]
+    ok_path_mm: NDArray[np.float64]
+    refused_path_mm: NDArray[np.float64]
+    point_mm: NDArray[np.float64]
+
+    def markdown(self) -> str:
+        i = self.info
+        point = "its target pose" if i["point"] is None else f"IK point {i['point']}"
+        return (
+            f"**Refused: {self.plan.name!r}** at step {i['step']} ({i['pose_name']!r}), {point}: "
+            f"`{i['reason']}`\n\n{i['message']}"
+        )
+
+
+def describe(exc: Exception) -> str:
+    """The panel's message for a refused action (the store's and the save rule's own wording)."""
+    if isinstance(exc, UnreachablePoseError):
+        return f"{exc} (`{exc.code}`)"
+    if isinstance(exc, (DuplicateNameError, PoseInUseError, NotFoundError, MissingPoseError, InvalidRecordError)):
+        return str(exc)
+    return f"{type(exc).__name__}: {exc}"
+
+
+class PlansModel:
+    """Poses and plans in one store, for one robot: what the panel's buttons do."""
+
+    def __init__(self, store: Store, robot: Robot, options: TrajectoryOptions = PREVIEW_OPTIONS) -> None:
+        self.store = store
+        self.robot = robot
+        self.options = options
+
+    # --------------------------------------------------------------- listing
+    def poses(self) -> tuple[PoseRecord, ...]:
+        """Every saved pose, in id order."""
+        return _all(self.store.list_poses)
+
+    def plans(self) -> tuple[PlanRecord, ...]:
+        """Every plan, in id order."""
+        return _all(self.store.list_plans)
+
+    def pose_named(self, name: str) -> PoseRecord | None:
+        return self.store.find_pose(name)
+
+    def plan_named(self, name: str) -> PlanRecord | None:
+        return next((p for p in self.plans() if p.name == name.strip()), None)
+
+    # ----------------------------------------------------------------- poses
+    def save_pose(self, name: str, target: TargetPose, seed_rad: ArrayLike | None = None, note: str = "") -> Outcome:
+        """Save ``target`` as a named pose (IK nearest ``seed_rad``, e.g. the drawn arm's joints)."""
+        try:
+            record = save_pose(
+                self.store,
+                self.robot,
+                name,
+                target.position_mm.tolist(),
+                target.euler_zyz_deg.tolist(),
+                seed_rad=seed_rad,
+                note=note,
+            )
+        except (UnreachablePoseError, StoreError) as exc:
+            return Outcome(False, f"**Not saved**: {describe(exc)}")
+        return Outcome(True, f"**Saved pose {record.name!r}** (id {record.id})", record)
+
+    def recall_pose(self, name: str) -> tuple[Outcome, TargetPose | None, NDArray[np.float64] | None]:
+        """The saved pose's target and joints [rad] (to move the viewer there)."""
+        pose = self.pose_named(name)
+        if pose is None:
+            return Outcome(False, f"**No pose named {name!r}** (deleted elsewhere?)"), None, None
+        target = TargetPose(*pose.position_mm, *pose.euler_zyz_deg)
+        return Outcome(True, f"**Recalled pose {pose.name!r}**", pose), target, np.radians(pose.joints_deg)
+
+    def delete_pose(self, name: str) -> Outcome:
+        """Delete a pose; refused while a plan uses it (the store's rule)."""
+        pose = self.pose_named(name)
+        if pose is None:
+            return Outcome(False, f"**No pose named {name!r}**")
+        try:
+            self.store.delete_pose(pose.id)
+        except StoreError as exc:
+            return Outcome(False, f"**Not deleted**: {describe(exc)}")
+        return Outcome(True, f"**Deleted pose {pose.name!r}**", pose)
+
+    # ----------------------------------------------------------------- plans
+    def add_step(self, draft: PlanDraft, pose_name: str, motion: str, speed: float | None) -> tuple[Outcome, PlanDraft]:
+        pose = self.pose_named(pose_name)
+        if pose is None:
+            return Outcome(False, f"**No pose named {pose_name!r}**"), draft
+        try:
+            new = draft.add(pose, motion, speed)
+        except ValueError as exc:
+            return Outcome(False, f"**Step not added**: {exc}"), draft
+        return Outcome(True, f"Added step {len(new.steps) - 1}: {new.steps[-1].label()}"), new
+
+    def save_plan(self, name: str, draft: PlanDraft, note: str = "") -> Outcome:
+        """Store the draft as a named plan (steps in order)."""
+        if not draft.steps:
+            return Outcome(False, "**Not saved**: the plan has no steps (add at least one)")
+        try:
+            record = self.store.create_plan(name, draft.inputs(), note=note)
+        except StoreError as exc:
+            return Outcome(False, f"**Not saved**: {describe(exc)}")
+        return Outcome(True, f"**Saved plan {record.name!r}** (id {record.id}, {len(record.steps)} steps)", record)
+
+    def delete_plan(self, name: str) -> Outcome:
+        plan = self.plan_named(name)
+        if plan is None:
+            return Outcome(False, f"**No plan named {name!r}**")
+        try:
+            self.store.delete_plan(plan.id)
+        except StoreError as exc:
+            return Outcome(False, f"**Not deleted**: {describe(exc)}")
+        return Outcome(True, f"**Deleted plan {plan.name!r}** (its poses stay)", plan)
+
+    # --------------------------------------------------------------- preview
+    def preview(self, name: str) -> tuple[Outcome, Preview | Refusal | None]:
+        """Compute the plan's trajectory as the API does: a :class:`Preview`, or a :class:`Refusal`."""
+        plan = self.plan_named(name)
+        if plan is None:
+            return Outcome(False, f"**No plan named {name!r}**"), None
+        try:
+            plan, poses = self.store.get_plan_with_poses(plan.id)
+            trajectory = plan_trajectory_of(self.robot, plan, poses, options=self.options)
+        except TrajectoryError as exc:
+            refusal = self._refusal(plan, poses, exc)
+            return Outcome(False, refusal.markdown()), refusal
+        except (EmptyPlanError, StoreError) as exc:
+            return Outcome(False, f"**No preview**: {describe(exc)}"), None
+        preview = Preview(plan, trajectory)
+        return Outcome(True, preview.markdown()), preview
+
+    def _refusal(self, plan: PlanRecord, poses: Sequence[PoseRecord], exc: TrajectoryError) -> Refusal:
+        info = refusal_info(exc, plan)
+        ok_path = np.zeros((0, 3))
+        if exc.step > 0:
+            # The steps before the failing one are planned exactly as in the full run (the planner
+            # goes step by step), so their trajectory ends where the failing segment starts.
+            head = dataclasses.replace(plan, steps=plan.steps[: exc.step])
+            try:
+                ok_path = plan_trajectory_of(self.robot, head, poses[: exc.step], options=self.options).position_mm
+            except TrajectoryError:  # cannot happen for a deterministic planner; draw no prefix then
+                ok_path = np.zeros((0, 3))
+        point = np.asarray(info["position_mm"] if info["position_mm"] is not None else poses[exc.step].position_mm)
+        start = ok_path[-1] if len(ok_path) else point
+        return Refusal(plan, info, ok_path, np.array([start, point], dtype=np.float64), point.astype(np.float64))
+
+
+def _all(list_page) -> tuple:
+    items: list = []
+    while True:
+        page = list_page(limit=LIST_PAGE, offset=len(items))
+        items.extend(page.items)
+        if not page.items or len(items) >= page.total:
+            return tuple(items)
