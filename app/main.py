@@ -21,11 +21,14 @@ from fastapi.staticfiles import StaticFiles
 from starlette.middleware import Middleware
 
 import hydm_core
-from app.api.middleware import BodyCapMiddleware, CatchAllMiddleware
-from app.api.routes import health, kinematics, pages, plans, poses, robot, verify
+from app.api.middleware import BodyCapMiddleware, CatchAllMiddleware, RequestContextMiddleware
+from app.api.routes import health, kinematics, metrics, pages, plans, poses, robot, verify
 from app.api.routes.pages import DOCS_ASSETS_DIR, STATIC_DIR
 from app.core.config import Settings
 from app.core.errors import Problem, install_problem_handlers, problem_responses
+from app.core.logging import REQUEST_ID_HEADER, configure_logging
+from app.core.metrics import Metrics
+from app.core.security import API_KEY_DEPENDENCIES, API_KEY_HEADER, add_security_to_openapi
 from app.store import Store
 from hydm_core import HydmError, Robot
 
@@ -39,6 +42,7 @@ ROUTERS: list[APIRouter] = [
     verify.router,
     poses.router,
     plans.router,
+    metrics.router,
 ]
 """Every router, in registration order."""
 
@@ -49,18 +53,35 @@ Errors are RFC 9457 problem details (`application/problem+json`).
 """
 
 
-def middleware_stack(settings: Settings) -> list[Middleware]:
-    """The middleware, outermost first."""
-    stack = [Middleware(CatchAllMiddleware), Middleware(BodyCapMiddleware, max_bytes=settings.max_body_bytes)]
+CORS_METHODS = ["GET", "POST", "PUT", "DELETE"]
+"""Every method the API's routes use (CORS preflights ask for them)."""
+CORS_HEADERS = ["Content-Type", "Authorization", API_KEY_HEADER, REQUEST_ID_HEADER]
+"""Request headers a browser client may send: the body type, either form of the key, a request id."""
+CORS_EXPOSED = [REQUEST_ID_HEADER, "Location", "WWW-Authenticate"]
+"""Response headers a browser client may read besides the CORS-safelisted ones."""
+
+
+def middleware_stack(settings: Settings, metrics: Metrics | None = None) -> list[Middleware]:
+    """The middleware, outermost first.
+
+    The request context (id, access log, metrics) sees every answer, CORS wraps the error
+    answers (so a browser can read a 413 or a 500), the catch-all sits outside the body cap.
+    CORS is on only with an explicit ``HYDM_CORS_ORIGINS`` allow-list; no credentials mode
+    (the key travels in a header, there are no cookies).
+    """
+    stack = [Middleware(RequestContextMiddleware, metrics=metrics)]
     if settings.cors_origins:
         stack.append(
             Middleware(
                 CORSMiddleware,
                 allow_origins=settings.cors_origins,
-                allow_methods=["GET", "POST"],
-                allow_headers=["Content-Type"],
+                allow_methods=CORS_METHODS,
+                allow_headers=CORS_HEADERS,
+                expose_headers=CORS_EXPOSED,
+                max_age=600,
             )
         )
+    stack += [Middleware(CatchAllMiddleware), Middleware(BodyCapMiddleware, max_bytes=settings.max_body_bytes)]
     return stack
 
 
@@ -81,6 +102,7 @@ def _openapi(app: FastAPI, settings: Settings) -> Callable[[], dict[str, Any]]:
             components["IKBatchRequest"]["properties"]["poses"]["maxItems"] = settings.max_batch
             components["VerifyRequest"]["properties"]["samples"]["maximum"] = settings.max_verify_samples
             _integer_bounds(schema)
+            add_security_to_openapi(schema, app.routes, settings)
             app.openapi_schema = schema
         return app.openapi_schema
 
@@ -115,6 +137,7 @@ def create_app(settings: Settings | None = None, robot: Robot | None = None) -> 
         robot: the model to serve; default: loaded from ``settings`` at start-up.
     """
     settings = settings or Settings()
+    app_metrics = Metrics()  # this app's own registry
 
     @asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
@@ -135,11 +158,13 @@ def create_app(settings: Settings | None = None, robot: Robot | None = None) -> 
         docs_url=None,  # offline versions in pages.router
         redoc_url=None,
         lifespan=lifespan,
-        middleware=middleware_stack(settings),
+        middleware=middleware_stack(settings, app_metrics),
         responses=problem_responses(500),
+        dependencies=API_KEY_DEPENDENCIES,  # on every route; app.core.security decides which need the key
     )
     app.state.settings = settings
     app.state.robot = robot
+    app.state.metrics = app_metrics
     install_problem_handlers(app)
     app.mount("/docs-assets", StaticFiles(directory=DOCS_ASSETS_DIR), name="docs-assets")
     app.mount("/static", StaticFiles(directory=STATIC_DIR), name="static")
@@ -159,17 +184,21 @@ def run_api(host: str | None = None, port: int | None = None) -> int:
     except HydmError as exc:
         print(f"hydm api: {exc}", file=sys.stderr)
         return 2
+    restore_logging = configure_logging(settings.log_level)  # JSON lines (app/core/logging.py)
     try:
         uvicorn.run(
             create_app(settings, robot_model),
             host=settings.host if host is None else host,
             port=settings.port if port is None else port,
             log_level=settings.log_level,
+            log_config=None,  # our JSON handler (configure_logging) formats uvicorn's records too
         )
     except SystemExit as exc:  # uvicorn exits this way when it cannot bind
         return exc.code if isinstance(exc.code, int) else 1
     except KeyboardInterrupt:
         return 0
+    finally:
+        restore_logging()
     return 0
 
 

@@ -12,6 +12,8 @@ from collections.abc import Callable
 from typing import Any
 
 from app.core.config import Settings
+from app.core.logging import configure_logging
+from app.core.security import warn_if_viewer_exposed
 
 API_START_TIMEOUT_S = 20.0
 
@@ -45,10 +47,18 @@ def run_all(
         print(f"hydm serve: cannot build the REST API: {type(exc).__name__}: {exc}", flush=True)
         return 2
     server = uvicorn.Server(
-        uvicorn.Config(api_app, host=settings.host, port=settings.port, log_level=settings.log_level, lifespan="on")
+        uvicorn.Config(
+            api_app,
+            host=settings.host,
+            port=settings.port,
+            log_level=settings.log_level,
+            log_config=None,  # our JSON handler formats uvicorn's records too
+            lifespan="on",
+        )
     )
     api_thread = threading.Thread(target=server.run, name="hydm-api", daemon=True)
     viewer = None
+    restore_logging = configure_logging(settings.log_level)  # JSON lines, undone on return
     with stop_on_signals(stop):
         try:
             # Same data dir as the API's lifespan: both open a Store on one SQLite file (WAL).
@@ -70,6 +80,7 @@ def run_all(
             api_url = f"http://{settings.host}:{_bound_port(server, settings.port)}/"
             print(f"HydM REST API: {api_url}", flush=True)
             print(f"HydM viewer:   {viewer.url}", flush=True)
+            warn_if_viewer_exposed(settings.viewer_host, settings)
             if on_ready is not None:
                 on_ready(api_url, viewer.url)
             while not stop.wait(0.5):
@@ -83,6 +94,7 @@ def run_all(
                 api_thread.join(timeout=10)
             if viewer is not None:
                 viewer.stop()
+            restore_logging()
 
 
 def _bound_port(server: Any, configured: int) -> int:

@@ -1,19 +1,112 @@
-"""Pure-ASGI middleware of the API: request body cap and last-resort error catching.
+"""Pure-ASGI middleware of the API: request context (id, access log, metrics), body cap, last-resort errors.
 
-Both answer with problem+json themselves, so their answers look like every other
-error. They are listed in ``app.main.MIDDLEWARE`` (outermost first).
+The body cap and the catch-all answer with problem+json themselves, so their answers
+look like every other error. They are listed in ``app.main.middleware_stack``
+(outermost first).
 """
 
 from __future__ import annotations
 
 import logging
+import time
 
 from starlette.exceptions import HTTPException as StarletteHTTPException
+from starlette.routing import Match
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
 from app.core.errors import problem_response
+from app.core.logging import REQUEST_ID_HEADER, request_id_from, request_id_var
+from app.core.metrics import UNMATCHED, Metrics
+from app.core.security import effective_routes
 
 log = logging.getLogger("hydm.api")
+access_log = logging.getLogger("hydm.access")
+
+_REQUEST_ID_KEY = REQUEST_ID_HEADER.lower().encode("latin-1")
+
+
+def route_template(scope: Scope, path: str, root_path: str) -> str:
+    """The template of the route that served ``scope`` (``/v1/poses/{pose_id}``), or :data:`UNMATCHED`.
+
+    FastAPI routes leave themselves in ``scope["route"]``. Requests answered before
+    routing (413 by length, CORS preflight) or by plain routes and mounts
+    (``/openapi.json``, ``/static/...``) are matched here against the app's routes, on
+    the ``path``/``root_path`` the request came in with (a mount rewrites them).
+    """
+    route = scope.get("route")
+    if route is not None:
+        return getattr(route, "path_format", None) or route.path
+    app = scope.get("app")
+    routes = getattr(app, "routes", None)
+    if routes is None:
+        return UNMATCHED
+    probe = {**scope, "path": path, "root_path": root_path}
+    for candidate in effective_routes(routes):
+        match, _ = candidate.matches(probe)
+        if match is not Match.NONE:
+            return candidate.path_format or UNMATCHED
+    return UNMATCHED
+
+
+class RequestContextMiddleware:
+    """The outermost layer: a request id, echoed in ``X-Request-ID`` on EVERY answer (413s, 500s and
+    CORS preflights included); one JSON access log line per request; the request counter and
+    latency histogram.
+
+    An incoming ``X-Request-ID`` is kept when valid (at most 128 of ``[A-Za-z0-9._-]``), else
+    replaced by a new ``uuid4().hex``. The id is in :data:`app.core.logging.request_id_var`
+    while the request runs, so every record logged meanwhile carries it. Headers are
+    never logged (they may hold the API key); ``path`` is the route template.
+    """
+
+    def __init__(self, app: ASGIApp, metrics: Metrics | None = None) -> None:
+        self.app = app
+        self.metrics = metrics
+
+    async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
+        if scope["type"] != "http":
+            await self.app(scope, receive, send)
+            return
+        incoming = None
+        for key, value in scope.get("headers") or ():
+            if key == _REQUEST_ID_KEY:
+                incoming = value.decode("latin-1")
+                break
+        request_id = request_id_from(incoming)
+        id_header = (_REQUEST_ID_KEY, request_id.encode("latin-1"))
+        path, root_path = scope.get("path", ""), scope.get("root_path", "")
+        status = 500  # if nothing is ever sent
+        token = request_id_var.set(request_id)
+        start = time.perf_counter()
+
+        async def send_with_id(message: Message) -> None:
+            nonlocal status
+            if message["type"] == "http.response.start":
+                status = message["status"]
+                headers = [(k, v) for k, v in message.get("headers", ()) if k.lower() != _REQUEST_ID_KEY]
+                message = {**message, "headers": [*headers, id_header]}
+            await send(message)
+
+        try:
+            await self.app(scope, receive, send_with_id)
+        finally:
+            duration_s = time.perf_counter() - start
+            template = route_template(scope, path, root_path)
+            method = scope.get("method", "")
+            access_log.log(
+                logging.ERROR if status >= 500 else logging.INFO,
+                "request",
+                extra={
+                    "request_id": request_id,
+                    "method": method,
+                    "path": template,
+                    "status": status,
+                    "duration_ms": round(duration_s * 1000.0, 3),
+                },
+            )
+            if self.metrics is not None:
+                self.metrics.observe_request(method, template, status, duration_s)
+            request_id_var.reset(token)
 
 
 class BodyTooLarge(StarletteHTTPException):

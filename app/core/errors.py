@@ -31,6 +31,8 @@ PROBLEM_TYPE_PREFIX = "urn:hydm:problem:"
 
 TITLES = {
     400: "Bad Request",
+    401: "Unauthorized",
+    403: "Forbidden",
     404: "Not Found",
     405: "Method Not Allowed",
     406: "Not Acceptable",
@@ -62,7 +64,8 @@ class Problem(BaseModel):
 
 
 class ProblemError(Exception):
-    """Raise from route logic to answer with a problem; ``errors`` as in :class:`FieldError`."""
+    """Raise from route logic to answer with a problem; ``errors`` as in :class:`FieldError`, ``headers`` added
+    to the response (e.g. ``WWW-Authenticate`` of a 401)."""
 
     def __init__(
         self,
@@ -72,6 +75,7 @@ class ProblemError(Exception):
         title: str | None = None,
         type_: str = "about:blank",
         errors: Sequence[dict[str, Any]] | None = None,
+        headers: dict[str, str] | None = None,
     ) -> None:
         super().__init__(detail)
         self.status = status
@@ -79,6 +83,7 @@ class ProblemError(Exception):
         self.detail = detail
         self.type = type_
         self.errors = list(errors) if errors is not None else None
+        self.headers = headers
 
 
 def field_problem(loc: Sequence[str | int], msg: str, type_: str, **extra: Any) -> ProblemError:
@@ -184,7 +189,9 @@ def install_problem_handlers(app: FastAPI) -> None:
 
     @app.exception_handler(ProblemError)
     async def _problem(request: Request, exc: ProblemError) -> JSONResponse:
-        return problem_response(exc.status, exc.detail, title=exc.title, type_=exc.type, errors=exc.errors)
+        return problem_response(
+            exc.status, exc.detail, title=exc.title, type_=exc.type, errors=exc.errors, headers=exc.headers
+        )
 
     @app.exception_handler(HydmError)
     async def _core(request: Request, exc: HydmError) -> JSONResponse:

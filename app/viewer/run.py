@@ -11,6 +11,7 @@ from pathlib import Path
 import viser
 
 from app.core.config import Settings
+from app.core.security import warn_if_viewer_exposed
 from app.store import Store, StoreError
 from hydm_core import HydmError, Robot
 
@@ -121,6 +122,7 @@ def run_viewer(
         print(f"hydm viewer: {exc}", flush=True)
         return 2
     print(f"HydM viewer ({robot.name}): {viewer.url}", flush=True)
+    warn_if_viewer_exposed(viewer.host, settings)
     with stop_on_signals(stop):
         try:
             while not stop.wait(0.5):

@@ -5,9 +5,10 @@ from __future__ import annotations
 from fastapi import APIRouter, Request
 
 from app.core.errors import ProblemError, problem_responses
+from app.core.security import PUBLIC
 from app.schemas import Health
 
-router = APIRouter(tags=["health"])
+router = APIRouter(tags=["health"], dependencies=[PUBLIC])  # probes carry no key
 
 
 @router.get("/healthz", summary="The process is alive")

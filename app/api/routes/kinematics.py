@@ -21,6 +21,8 @@ from starlette.concurrency import run_in_threadpool
 from app.api.convert import fk_results, ik_results, pose_matrices, pose_matrix
 from app.api.deps import JSON_BODY, RobotDep, SettingsDep
 from app.core.errors import ProblemError, core_errors, problem_responses
+from app.core.metrics import Metrics
+from app.core.security import READ_ONLY
 from app.schemas import (
     FKBatchRequest,
     FKBatchResponse,
@@ -37,7 +39,9 @@ from app.schemas import (
 )
 from hydm_core import NEAR_SINGULAR_SIGMA, Robot
 
-router = APIRouter(prefix="/v1", tags=["kinematics"], responses=problem_responses(400, 413, 415, 422))
+router = APIRouter(
+    prefix="/v1", tags=["kinematics"], responses=problem_responses(400, 413, 415, 422), dependencies=[READ_ONLY]
+)
 
 BATCH_MODELS = (FKBatchRequest, IKBatchRequest)
 """Request bodies read by hand (fast path); ``app.main`` adds them to the OpenAPI components."""
@@ -86,7 +90,7 @@ async def fk(request: FKRequest, robot: RobotDep) -> FKResponse:
 
 
 @router.post("/ik", summary="Inverse kinematics", dependencies=JSON_BODY)
-async def ik(request: IKRequest, robot: RobotDep) -> IKResponse:
+async def ik(request: IKRequest, robot: RobotDep, http: Request) -> IKResponse:
     """A pose -> the within-limits solution nearest the seed, or why there is none (still a 200).
 
     With ``all_solutions`` every one of the 8 branches is returned, solved or not.
@@ -95,6 +99,7 @@ async def ik(request: IKRequest, robot: RobotDep) -> IKResponse:
     seed = None if request.seed_deg is None else np.radians(np.asarray(request.seed_deg, dtype=np.float64))
     with core_errors(("body", "pose")):
         result = _solve(robot, T, seed, request.all_solutions)
+    http.app.state.metrics.observe_ik(result.status)
     return ik_results(result, request.all_solutions)[0]
 
 
@@ -127,10 +132,11 @@ def _fk_batch(raw: bytes, robot: Robot, max_batch: int) -> Response:
 )
 async def ik_batch(request: Request, robot: RobotDep, settings: SettingsDep) -> Response:
     """Up to HYDM_MAX_BATCH poses in one vectorised call; results in input order, each shaped like ``/v1/ik``'s."""
-    return await run_in_threadpool(_ik_batch, await request.body(), robot, settings.max_batch)
+    metrics = request.app.state.metrics
+    return await run_in_threadpool(_ik_batch, await request.body(), robot, settings.max_batch, metrics)
 
 
-def _ik_batch(raw: bytes, robot: Robot, max_batch: int) -> Response:
+def _ik_batch(raw: bytes, robot: Robot, max_batch: int, metrics: Metrics) -> Response:
     body: LeanIKBatchRequest = _parse(raw, _IK_BATCH)
     _check_batch(len(body["poses"]), max_batch)
     T = pose_matrices(body["poses"], ("body", "poses"))
@@ -139,6 +145,7 @@ def _ik_batch(raw: bytes, robot: Robot, max_batch: int) -> Response:
     all_solutions = body.get("all_solutions", False)
     with core_errors(("body", "poses")):
         result = _solve(robot, T, seed, all_solutions)
+    metrics.observe_ik(result.status)  # one count per pose
     return _json({"results": ik_results(result, all_solutions)})
 
 

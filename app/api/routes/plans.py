@@ -18,6 +18,7 @@ from fastapi.responses import JSONResponse
 from app.api.deps import JSON_BODY, RobotDep
 from app.api.routes.poses import Limit, Offset, StoreDep, StoreId, store_errors
 from app.core.errors import PROBLEM_JSON, PROBLEM_TYPE_PREFIX, field_problem, problem_responses
+from app.core.security import READ_ONLY
 from app.plans_service import plan_trajectory_of, refusal_info
 from app.schemas_plans import PlanCreate, PlanOut, PlanPage, TrajectoryRequest, TrajectoryResponse
 from app.store import PlanRecord, PlanStepInput
@@ -197,7 +198,7 @@ def _json(trajectory: Trajectory, plan: PlanRecord) -> dict[str, Any]:
 @router.post(
     "/{plan_id}/trajectory",
     summary="The plan's trajectory (JSON, or CSV with Accept: text/csv)",
-    dependencies=JSON_BODY,
+    dependencies=[*JSON_BODY, READ_ONLY],  # computes, stores nothing: a read (app/core/security.py)
     response_model=TrajectoryResponse,
     responses={
         200: {"content": {"text/csv": {"schema": {"type": "string"}}}, "description": "Samples and totals"},

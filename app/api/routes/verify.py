@@ -8,10 +8,13 @@ from fastapi import APIRouter
 
 from app.api.deps import JSON_BODY, RobotDep, SettingsDep
 from app.core.errors import field_problem, problem_responses
+from app.core.security import READ_ONLY
 from app.schemas import VerifyRequest, VerifyResponse
 from hydm_core import verify as run_verification
 
-router = APIRouter(prefix="/v1", tags=["verify"], responses=problem_responses(400, 413, 415, 422))
+router = APIRouter(
+    prefix="/v1", tags=["verify"], responses=problem_responses(400, 413, 415, 422), dependencies=[READ_ONLY]
+)
 
 
 def _finite(value: float) -> float | None:
