@@ -51,7 +51,7 @@ GHOST_WITHIN_COLOR = (120, 150, 210)
 GHOST_OUTSIDE_COLOR = (235, 110, 150)
 WORKSPACE_SAMPLES = 20_000
 PLAN_PATH_COLOR = (20, 170, 230)
-WAYPOINT_COLOR = (250, 250, 250)
+WAYPOINT_COLOR = (30, 60, 200)
 REFUSED_COLOR = TARGET_BAD_COLOR
 PLAN_NODES = ("/plan/path", "/plan/waypoints", "/plan/refused", "/plan/refused_point")
 _MIN_SEGMENT_MM = 1.0
@@ -276,8 +276,8 @@ class ArmScene:
         """Draw a previewed plan: the TCP path (N, 3) [mm] as a polyline and the waypoints (K, 3) [mm]."""
         self.clear_plan()
         if len(path_mm) >= 2:
-            self._polyline("/plan/path", path_mm, PLAN_PATH_COLOR, 0.35 * self.radius_m)
-        self._balls("/plan/waypoints", waypoints_mm, WAYPOINT_COLOR, 0.35 * self.radius_m)
+            self._polyline("/plan/path", path_mm, PLAN_PATH_COLOR, 0.6 * self.radius_m)
+        self._balls("/plan/waypoints", waypoints_mm, WAYPOINT_COLOR, 0.8 * self.radius_m)
 
     def show_plan_refusal(
         self, ok_path_mm: NDArray[np.float64], refused_path_mm: NDArray[np.float64], point_mm: NDArray[np.float64]
@@ -285,9 +285,9 @@ class ArmScene:
         """Draw a refused plan: the feasible prefix (K, 3), the failing segment in red up to the failing point."""
         self.clear_plan()
         if len(ok_path_mm) >= 2:
-            self._polyline("/plan/path", ok_path_mm, PLAN_PATH_COLOR, 0.35 * self.radius_m)
+            self._polyline("/plan/path", ok_path_mm, PLAN_PATH_COLOR, 0.6 * self.radius_m)
         if len(refused_path_mm) >= 2 and np.linalg.norm(refused_path_mm[-1] - refused_path_mm[0]) > 1e-9:
-            self._polyline("/plan/refused", refused_path_mm, REFUSED_COLOR, 0.5 * self.radius_m)
+            self._polyline("/plan/refused", refused_path_mm, REFUSED_COLOR, 0.8 * self.radius_m)
         self.plan_nodes["/plan/refused_point"] = self.scene.add_icosphere(
             "/plan/refused_point",
             radius=0.6 * self.radius_m,

@@ -49,11 +49,17 @@ def browser() -> Iterator[object]:
 
 
 @pytest.fixture(scope="module")
-def viewer():
-    """A live viewer on a free 127.0.0.1 port, with the default robot and presets."""
+def data_dir(tmp_path_factory):
+    """The module's store directory (shared by the viewer and the API in the tests)."""
+    return tmp_path_factory.mktemp("data")
+
+
+@pytest.fixture(scope="module")
+def viewer(data_dir):
+    """A live viewer on a free 127.0.0.1 port, with the default robot and presets, its store in ``data_dir``."""
     from app.viewer.run import start_viewer
 
-    running = start_viewer(host="127.0.0.1", port=0)
+    running = start_viewer(host="127.0.0.1", port=0, data_dir=data_dir)
     yield running
     running.stop()
 

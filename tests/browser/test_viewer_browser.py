@@ -2,7 +2,8 @@
 
 One live viewer and one tab per module on 127.0.0.1 (fixtures ``viewer``, ``tab``);
 the tests act like an operator on the page and check what Python received.
-Set ``HYDM_UPDATE_SCREENSHOT=1`` to refresh ``docs/viewer.png`` from this run.
+Set ``HYDM_UPDATE_SCREENSHOT=1`` to refresh ``docs/viewer.png`` from this run
+(taken by the Poses & plans test, with a previewed plan's TCP path on screen).
 """
 
 from __future__ import annotations
@@ -43,10 +44,6 @@ def test_page_connects_and_draws_the_arm(tab, tmp_path):
     if toast_close.count():
         toast_close.first.click()
         page.wait_for_timeout(300)
-    shot = tmp_path / "viewer.png"
-    page.screenshot(path=str(shot))
-    if os.environ.get("HYDM_UPDATE_SCREENSHOT") == "1":
-        DOCS_SCREENSHOT.write_bytes(shot.read_bytes())
     assert page.external_requests == []  # offline: viser's bundled client only
 
 
@@ -145,3 +142,64 @@ def test_tabs_share_one_target(browser, viewer, tab):
     finally:
         if not second.is_closed():
             second.close()
+
+
+def _input_of(page, label: str):
+    """The text input of the viser widget labelled ``label``."""
+    label = page.locator("label", has_text=label).first  # viser's row: label and input in one flex row
+    return label.locator("xpath=ancestor::div[contains(@class, 'mantine-Flex-root')][1]").locator("input").first
+
+
+def test_a_pose_saved_in_the_panel_is_served_over_http(tab, viewer, data_dir, tmp_path):
+    from fastapi.testclient import TestClient
+
+    from app.core.config import Settings
+    from app.main import create_app
+
+    page, client = tab
+    controller = viewer.controller
+    controller.apply_preset("stow")
+    shown = controller.state
+    name = _input_of(page, "Pose name")
+    name.fill("stow from browser")
+    _input_of(page, "Note").fill("typed in chromium")
+    panel = controller.plans_panel
+    typed = ("stow from browser", "typed in chromium")
+    assert wait_until(page, lambda: (panel.pose_name.value, panel.pose_note.value) == typed, timeout_s=5.0)
+    page.get_by_role("button", name="Save current target").click()
+    assert wait_until(page, lambda: "stow from browser" in controller.plans_panel.pose.options, timeout_s=10.0)
+    assert page.get_by_text("Saved pose 'stow from browser'").count() == 1  # the panel says so in the page
+    with TestClient(create_app(Settings(data_dir=data_dir))) as api:  # the API on the same store
+        items = api.get("/v1/poses").json()["items"]
+    (pose,) = [p for p in items if p["name"] == "stow from browser"]
+    assert pose["note"] == "typed in chromium"
+    assert pose["pose"]["position_mm"] == shown.target.position_mm.tolist()
+    np.testing.assert_allclose(pose["joints_deg"], shown.joints_deg, atol=1e-9)
+    # A previewed plan (built from Python: the panel's logic is tested without a browser) draws its path.
+    controller.apply_preset("reach over conductor")
+    assert controller.save_pose("over conductor").ok
+    controller.apply_preset("side reach left")
+    assert controller.save_pose("side left").ok
+    for step, motion in (("stow from browser", "joint"), ("over conductor", "linear"), ("side left", "joint")):
+        assert controller.add_plan_step(step, motion).ok
+    assert controller.save_plan("browser plan").ok
+    assert controller.preview_plan("browser plan", autoplay=False).ok
+    controller.preview_seek(0.6 * controller.preview.trajectory.duration_s)
+    assert wait_until(page, lambda: page.get_by_text("Preview of 'browser plan'").count() > 0, timeout_s=5.0)
+    toast_close = page.locator(".mantine-Notification-closeButton")  # "Software WebGL rendering detected"
+    if toast_close.count():
+        toast_close.first.click()
+    path_m = controller.preview.path_mm / 1000.0
+    centre = 0.5 * (path_m.min(axis=0) + path_m.max(axis=0))
+    client.camera.position = centre + np.array([1.1, -1.9, 1.1])  # from the front right, above the path
+    client.camera.look_at = centre + np.array([0.3, 0.2, -0.35])  # the panel covers the right of the canvas
+    page.wait_for_timeout(700)  # let the path render
+    shot = tmp_path / "viewer.png"
+    page.screenshot(path=str(shot))
+    image = decode_png(shot.read_bytes()).astype(int)
+    r, g, b = image[..., 0], image[..., 1], image[..., 2]
+    path_blue = (abs(r - 20) < 40) & (abs(g - 170) < 40) & (abs(b - 230) < 40)
+    assert path_blue.sum() > 50, "no plan-path pixels on screen"
+    if os.environ.get("HYDM_UPDATE_SCREENSHOT") == "1":
+        DOCS_SCREENSHOT.write_bytes(shot.read_bytes())
+    controller.stop_preview()
