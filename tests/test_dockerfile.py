@@ -124,6 +124,14 @@ def test_dockerignore_keeps_git_the_store_and_caches_out_of_the_context():
         assert needed_in_image not in patterns
 
 
+def test_the_deployment_guide_lists_every_setting_as_an_environment_variable():
+    from app.core.config import Settings
+
+    guide = (ROOT / "docs" / "deploy.md").read_text(encoding="utf-8")
+    missing = [name for name in Settings.model_fields if f"`HYDM_{name.upper()}`" not in guide]
+    assert not missing, f"docs/deploy.md: add {missing} to the environment variable table"
+
+
 # --------------------------------------------------------------------- replay
 def _copy(source: Path, target: Path) -> None:
     ignore = shutil.ignore_patterns("__pycache__", "*.pyc", "*.egg-info")
