@@ -35,8 +35,12 @@ class Settings(BaseSettings):
         default_factory=list, description="Allowed CORS origins, comma-separated or JSON list. Default: none."
     )
     log_level: str = Field("info", description="Log level: debug, info, warning, error.")
-    api_key: SecretStr | None = Field(None, description="When set, write endpoints require this key.")
-    api_key_required_for_all: bool = Field(False, description="When true and api_key is set, every endpoint needs it.")
+    api_key: SecretStr | None = Field(
+        None, description="When set, write endpoints (poses, plans) require this key (docs/security.md)."
+    )
+    api_key_required_for_all: bool = Field(
+        False, description="When true and api_key is set, reads and /metrics need it too (not probes or doc pages)."
+    )
 
     @field_validator("cors_origins", mode="before")
     @classmethod
