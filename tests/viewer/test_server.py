@@ -133,9 +133,9 @@ def test_labels_of_the_target_sliders():
     assert list(TARGET_LABELS.values()) == ["x [mm]", "y [mm]", "z [mm]", "α [deg]", "β [deg]", "γ [deg]"]
 
 
-def test_run_viewer_serves_until_stopped(capsys):
+def test_run_viewer_serves_until_stopped(capsys, tmp_path):
     stop = threading.Event()
-    settings = Settings(viewer_host="127.0.0.1", viewer_port=0)
+    settings = Settings(viewer_host="127.0.0.1", viewer_port=0, data_dir=tmp_path / "data")
     codes = []
     thread = threading.Thread(target=lambda: codes.append(run_viewer(settings=settings, stop=stop)))
     thread.start()
@@ -147,7 +147,7 @@ def test_run_viewer_serves_until_stopped(capsys):
     assert codes == [0]
 
 
-def test_serve_runs_the_api_and_the_viewer_and_stops():
+def test_serve_runs_the_api_and_the_viewer_and_stops(tmp_path):
     from app.serve import run_all
 
     async def tiny_api(scope, receive, send):  # stands in for app.main.create_app(settings)
@@ -162,7 +162,14 @@ def test_serve_runs_the_api_and_the_viewer_and_stops():
         await send({"type": "http.response.start", "status": 200, "headers": [(b"content-type", b"text/plain")]})
         await send({"type": "http.response.body", "body": b"api ok"})
 
-    settings = Settings(host="127.0.0.1", port=0, viewer_host="127.0.0.1", viewer_port=0, log_level="warning")
+    settings = Settings(
+        host="127.0.0.1",
+        port=0,
+        viewer_host="127.0.0.1",
+        viewer_port=0,
+        log_level="warning",
+        data_dir=tmp_path / "data",
+    )
     stop, urls, codes = threading.Event(), [], []
     thread = threading.Thread(
         target=lambda: codes.append(
