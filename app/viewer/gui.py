@@ -275,6 +275,7 @@ class PlansPanel:
             )
             self.add_step_button = gui.add_button("Add step (saved pose)", order=9)
             self.remove_step_button = gui.add_button("Remove last step", order=10)
+            self.clear_steps_button = gui.add_button("Clear steps", order=10.5)
             self.draft = gui.add_markdown("", order=11)
             self.plan_name = gui.add_text("Plan name", "", hint="unique name of the plan to save", order=12)
             self.save_plan_button = gui.add_button("Save plan", order=13)
@@ -299,6 +300,7 @@ class PlansPanel:
             lambda: actions.add_plan_step(self.pose.value, self.motion.value, float(self.speed.value)),
         )
         on(self.remove_step_button, actions.remove_last_plan_step)
+        on(self.clear_steps_button, actions.clear_plan_steps)
         on(self.save_plan_button, lambda: actions.save_plan(self.plan_name.value))
         on(self.preview_button, lambda: actions.preview_plan(self.plan.value, float(self.preview_speed.value)))
         on(self.stop_button, actions.stop_preview)
