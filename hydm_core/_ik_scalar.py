@@ -156,7 +156,7 @@ def _branches(
         p1x = px * c1 + py * s1
         n1x, n1y = nx * c1 + ny * s1, ny * c1 - nx * s1
         o1x, o1y = ox * c1 + oy * s1, oy * c1 - ox * s1
-        s5_abs = math.hypot(a1x, az)  # accurate near the singularity, unlike sqrt(1 - c5^2)
+        s5_abs = math.sqrt(a1x * a1x + az * az)  # accurate near the singularity, unlike sqrt(1 - c5^2)
         for wrist_sign in plan.wrist_signs:
             base = 4 * shoulder_bit + (2 if wrist_sign > 0 else 0)
             if s5_abs < WRIST_SINGULAR_SIN:

@@ -195,8 +195,12 @@ def assert_same_result(scalar, batch) -> None:
     assert bool(scalar.wrist_singular) == bool(batch.wrist_singular)
     np.testing.assert_array_equal(scalar.solvable, batch.solvable)
     np.testing.assert_array_equal(scalar.within_limits, batch.within_limits)
-    np.testing.assert_allclose(scalar.solutions, batch.solutions, rtol=0, atol=1e-9, equal_nan=True)
-    np.testing.assert_allclose(scalar.joints, batch.joints, rtol=0, atol=1e-9, equal_nan=True)
+    # Angles compare modulo 2 pi: a joint at exactly +-pi may come out as -pi on one path and as the
+    # float just below +pi on the other (the paths' atan2 differ in the last bit).
+    for a, b in ((scalar.solutions, batch.solutions), (scalar.joints, batch.joints)):
+        np.testing.assert_array_equal(np.isnan(a), np.isnan(b))
+        gap = np.abs(np.angle(np.exp(1j * (np.nan_to_num(a) - np.nan_to_num(b)))))
+        assert gap.max() <= 1e-9, (a, b)
     np.testing.assert_allclose(scalar.reach_excess_mm, batch.reach_excess_mm, rtol=1e-9, atol=1e-9, equal_nan=True)
     assert scalar.message() == batch.message()
 
@@ -215,6 +219,9 @@ def test_scalar_path_agrees_with_batch_path_on_poses_of_the_arm_with_any_seed(q,
     # theta6 of the wrist-flipped branches is theta6 + pi: seed6 = q6 or q6 + pi is an exact tie between two
     # 2 pi-equivalents, a case of its own below.
     assume(abs(math.sin(q[5] - seed[5])) > 1e-6)
+    # A joint at exactly +-pi sits on the open limit of the wide robot: the last bit of atan2, which the
+    # paths compute with different libraries, decides in or out there.
+    assume(all(abs(abs(math.remainder(a, 2 * math.pi)) - math.pi) > 1e-9 for a in q))
     target = fk_ref(robot, q)
     assert_same_result(robot.ik(target, seed=seed), solve_one_reference(robot, target, seed=seed))
 
