@@ -211,16 +211,26 @@ def is_loopback(host: str) -> bool:
 
 
 def warn_if_viewer_exposed(host: str, settings: Settings) -> str | None:
-    """Log a warning and print it to stderr when the viewer binds beyond loopback without ``HYDM_API_KEY``.
+    """Log a warning and print it to stderr when the viewer binds beyond loopback.
 
+    The viewer has no login (viser has none) and writes poses and plans straight to
+    the store, so ``HYDM_API_KEY`` does not protect it: binding it beyond loopback
+    always earns a warning, worded for whether the API itself has a key.
     Returns the warning (``None`` when there is nothing to warn about).
     """
-    if is_loopback(host) or settings.api_key is not None:
+    if is_loopback(host):
         return None
-    message = (
-        f"the viewer is bound to {host!r}, reachable from other machines, and HYDM_API_KEY is not set: "
-        "anyone on the network can use it. Bind to 127.0.0.1 (HYDM_VIEWER_HOST) or set HYDM_API_KEY."
-    )
+    if settings.api_key is None:
+        message = (
+            f"the viewer is bound to {host!r}, reachable from other machines, and HYDM_API_KEY is not set: "
+            "anyone on the network can use it. Bind to 127.0.0.1 (HYDM_VIEWER_HOST) or set HYDM_API_KEY."
+        )
+    else:
+        message = (
+            f"the viewer is bound to {host!r}, reachable from other machines: HYDM_API_KEY protects the API "
+            "but not the viewer, whose saves and deletes go straight to the store. Bind it to 127.0.0.1 "
+            "(HYDM_VIEWER_HOST) and reach it through an SSH tunnel or an authenticating proxy."
+        )
     log.warning(message)
     print(f"hydm: warning: {message}", file=sys.stderr, flush=True)
     return message

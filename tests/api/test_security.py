@@ -248,14 +248,18 @@ def test_loopback_addresses_are_told_apart_from_reachable_ones(host, loopback):
     assert is_loopback(host) is loopback
 
 
-def test_the_viewer_warning_is_logged_and_printed_only_when_exposed_without_a_key(capsys, caplog):
+def test_the_viewer_warning_is_logged_and_printed_whenever_the_viewer_is_exposed(capsys, caplog):
     assert warn_if_viewer_exposed("127.0.0.1", Settings()) is None
-    assert warn_if_viewer_exposed("0.0.0.0", Settings(api_key=KEY)) is None
+    assert warn_if_viewer_exposed("127.0.0.1", Settings(api_key=KEY)) is None
     assert capsys.readouterr().err == ""
     message = warn_if_viewer_exposed("0.0.0.0", Settings())
-    assert message and "HYDM_API_KEY" in message
+    assert message and "HYDM_API_KEY is not set" in message
     assert "warning" in capsys.readouterr().err and "0.0.0.0" in message
-    assert [r.levelname for r in caplog.records if r.name == "hydm.security"] == ["WARNING"]
+    # A key protects the API, not the viewer (no login): still a warning, saying so.
+    keyed = warn_if_viewer_exposed("0.0.0.0", Settings(api_key=KEY))
+    assert keyed and "not the viewer" in keyed and KEY not in keyed
+    assert "warning" in capsys.readouterr().err
+    assert [r.levelname for r in caplog.records if r.name == "hydm.security"] == ["WARNING", "WARNING"]
 
 
 class FakeViewer:
