@@ -48,6 +48,7 @@ Millimetre = Annotated[float, Field(strict=True, allow_inf_nan=False, ge=-MAX_AB
 Degree = Annotated[float, Field(strict=True, allow_inf_nan=False, ge=-MAX_ABS_ANGLE_DEG, le=MAX_ABS_ANGLE_DEG)]
 UnitEntry = Annotated[float, Field(strict=True, allow_inf_nan=False, ge=-MAX_ABS_UNIT, le=MAX_ABS_UNIT)]
 
+
 def _integral_float_to_int(value: object) -> object:
     # JSON Schema's "integer" includes 3.0 (OpenAPI generators send it); 3.5, "3" and true stay refused.
     return int(value) if isinstance(value, float) and value.is_integer() else value

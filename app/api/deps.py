@@ -4,11 +4,13 @@ from __future__ import annotations
 
 from typing import Annotated
 
-from fastapi import Depends, Request
+from fastapi import Depends, Path, Query, Request
 from starlette.exceptions import HTTPException as StarletteHTTPException
 
 from app.core.config import Settings
 from app.core.errors import ProblemError
+from app.schemas_plans import MAX_PAGE
+from app.store import Store
 from hydm_core import Robot
 
 
@@ -27,6 +29,22 @@ def get_robot(request: Request) -> Robot:
 
 SettingsDep = Annotated[Settings, Depends(get_settings)]
 RobotDep = Annotated[Robot, Depends(get_robot)]
+
+
+def get_store(request: Request) -> Store:
+    """The store opened at start-up; 503 until it is."""
+    store = getattr(request.app.state, "store", None)
+    if store is None:
+        raise ProblemError(503, "The plans store is not open")
+    return store
+
+
+StoreDep = Annotated[Store, Depends(get_store)]
+# SQLite integers are signed 64-bit: larger ids or offsets made sqlite3 raise OverflowError (a 500).
+# lt=2**63 (not le=2**63 - 1): OpenAPI keeps bounds as floats, and 2**63 is exact as a float.
+Limit = Annotated[int, Query(ge=1, le=MAX_PAGE, description="Page size [items].")]
+Offset = Annotated[int, Query(ge=0, lt=2**63, description="Items to skip [items].")]
+StoreId = Annotated[int, Path(ge=1, lt=2**63, description="Store id.")]
 
 
 async def require_json(request: Request) -> None:

@@ -22,6 +22,7 @@ from pydantic import BaseModel, Field
 from starlette.exceptions import HTTPException as StarletteHTTPException
 from starlette.routing import Match
 
+from app.store import DuplicateNameError, InvalidRecordError, MissingPoseError, NotFoundError, PoseInUseError
 from hydm_core import HydmError, NotARotationError
 
 log = logging.getLogger("hydm.api")
@@ -106,6 +107,23 @@ def core_errors(loc: Sequence[str | int]) -> Iterator[None]:
         raise field_problem(loc, str(exc), "not_a_rotation", deviation=_finite_or_none(exc.deviation)) from None
     except HydmError as exc:
         raise field_problem(loc, str(exc), "invalid_input") from None
+
+
+@contextmanager
+def store_errors() -> Iterator[None]:
+    """Map store errors to problem details (the one place for poses and plans)."""
+    try:
+        yield
+    except NotFoundError as exc:
+        raise ProblemError(404, str(exc), type_=PROBLEM_TYPE_PREFIX + "not-found") from None
+    except DuplicateNameError as exc:
+        raise ProblemError(409, str(exc), title="Conflict", type_=PROBLEM_TYPE_PREFIX + "duplicate-name") from None
+    except PoseInUseError as exc:
+        raise ProblemError(409, str(exc), title="Conflict", type_=PROBLEM_TYPE_PREFIX + "pose-in-use") from None
+    except MissingPoseError as exc:
+        raise field_problem(["body", "steps", exc.step, "pose_id"], str(exc), "unknown_pose") from None
+    except InvalidRecordError as exc:
+        raise ProblemError(422, str(exc), type_=PROBLEM_TYPE_PREFIX + "validation") from None
 
 
 def _finite_or_none(value: float) -> float | None:

@@ -15,9 +15,8 @@ import numpy as np
 from fastapi import APIRouter, Request, Response
 from fastapi.responses import JSONResponse
 
-from app.api.deps import JSON_BODY, RobotDep
-from app.api.routes.poses import Limit, Offset, StoreDep, StoreId, store_errors
-from app.core.errors import PROBLEM_JSON, PROBLEM_TYPE_PREFIX, field_problem, problem_responses
+from app.api.deps import JSON_BODY, Limit, Offset, RobotDep, StoreDep, StoreId
+from app.core.errors import PROBLEM_JSON, PROBLEM_TYPE_PREFIX, field_problem, problem_responses, store_errors
 from app.core.security import READ_ONLY
 from app.plans_service import plan_trajectory_of, refusal_info
 from app.schemas_plans import PlanCreate, PlanOut, PlanPage, TrajectoryRequest, TrajectoryResponse

@@ -8,62 +8,21 @@ plan, 422 bad field or unreachable pose. Semantics: ``docs/plans.md``.
 
 from __future__ import annotations
 
-from collections.abc import Iterator
-from contextlib import contextmanager
-from typing import Annotated, Any
+from typing import Any
 
 import numpy as np
-from fastapi import APIRouter, Depends, Path, Query, Request, Response
+from fastapi import APIRouter, Response
 
 from app.api.convert import pose_matrix
-from app.api.deps import JSON_BODY, RobotDep
-from app.core.errors import PROBLEM_TYPE_PREFIX, ProblemError, field_problem, problem_responses
+from app.api.deps import JSON_BODY, Limit, Offset, RobotDep, StoreDep, StoreId
+from app.core.errors import PROBLEM_TYPE_PREFIX, ProblemError, problem_responses, store_errors
 from app.plans_service import UnreachablePoseError, solve_pose
-from app.schemas_plans import MAX_PAGE, PoseCreate, PoseOut, PosePage
+from app.schemas_plans import PoseCreate, PoseOut, PosePage
 from app.store import (
-    DuplicateNameError,
-    InvalidRecordError,
-    MissingPoseError,
-    NotFoundError,
-    PoseInUseError,
     PoseRecord,
-    Store,
 )
 
 router = APIRouter(prefix="/v1/poses", tags=["poses"], responses=problem_responses(400, 422))
-
-
-def get_store(request: Request) -> Store:
-    """The store opened at start-up; 503 until it is."""
-    store = getattr(request.app.state, "store", None)
-    if store is None:
-        raise ProblemError(503, "The plans store is not open")
-    return store
-
-
-StoreDep = Annotated[Store, Depends(get_store)]
-# SQLite integers are signed 64-bit: larger ids or offsets made sqlite3 raise OverflowError (a 500).
-# lt=2**63 (not le=2**63 - 1): OpenAPI keeps bounds as floats, and 2**63 is exact as a float.
-Limit = Annotated[int, Query(ge=1, le=MAX_PAGE, description="Page size [items].")]
-Offset = Annotated[int, Query(ge=0, lt=2**63, description="Items to skip [items].")]
-StoreId = Annotated[int, Path(ge=1, lt=2**63, description="Store id.")]
-
-
-@contextmanager
-def store_errors() -> Iterator[None]:
-    """Map store errors to problem details (the one place for poses and plans)."""
-    try:
-        yield
-    except NotFoundError as exc:
-        raise ProblemError(404, str(exc), type_=PROBLEM_TYPE_PREFIX + "not-found") from None
-    except DuplicateNameError as exc:
-        raise ProblemError(409, str(exc), title="Conflict", type_=PROBLEM_TYPE_PREFIX + "duplicate-name") from None
-    except PoseInUseError as exc:
-        raise ProblemError(409, str(exc), title="Conflict", type_=PROBLEM_TYPE_PREFIX + "pose-in-use") from None
-    except MissingPoseError as exc:
-        raise field_problem(["body", "steps", exc.step, "pose_id"], str(exc), "unknown_pose") from None
-    except InvalidRecordError as exc:
-        raise ProblemError(422, str(exc), type_=PROBLEM_TYPE_PREFIX + "validation") from None
 
 
 def pose_out(record: PoseRecord) -> dict[str, Any]:
