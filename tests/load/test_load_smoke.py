@@ -8,6 +8,7 @@ from __future__ import annotations
 import asyncio
 import importlib.util
 import sys
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -23,8 +24,9 @@ def load_bench():
 
 def test_a_short_mixed_load_on_loopback_has_zero_errors(tmp_path):
     bench = load_bench()
-    with bench.ApiServer(tmp_path / "data") as server:
-        report = asyncio.run(bench.run_load(server.url, duration_s=3.0, clients=8))
+    # The load runs in a thread of its own: a session-wide Playwright (sync API) may hold this thread's loop.
+    with bench.ApiServer(tmp_path / "data") as server, ThreadPoolExecutor(max_workers=1) as pool:
+        report = pool.submit(asyncio.run, bench.run_load(server.url, duration_s=3.0, clients=8)).result()
     print("\n" + report.table())
     assert report.errors == []
     assert all(len(latencies) > 0 for latencies in report.latencies_s.values()), report.table()
