@@ -1,4 +1,8 @@
-"""Dependencies of the routers, as ``Annotated`` aliases (``robot: RobotDep``)."""
+"""Dependencies of the routers, as ``Annotated`` aliases (``robot: RobotDep``).
+
+They only read ``app.state``, so they are ``async``: FastAPI then calls them on the
+event loop instead of hopping to the thread pool (about 50 us per sync dependency).
+"""
 
 from __future__ import annotations
 
@@ -14,12 +18,12 @@ from app.store import Store
 from hydm_core import Robot
 
 
-def get_settings(request: Request) -> Settings:
+async def get_settings(request: Request) -> Settings:
     """The settings the app was built with."""
     return request.app.state.settings
 
 
-def get_robot(request: Request) -> Robot:
+async def get_robot(request: Request) -> Robot:
     """The robot model loaded at start-up; 503 until it is."""
     robot = getattr(request.app.state, "robot", None)
     if robot is None:
@@ -31,7 +35,7 @@ SettingsDep = Annotated[Settings, Depends(get_settings)]
 RobotDep = Annotated[Robot, Depends(get_robot)]
 
 
-def get_store(request: Request) -> Store:
+async def get_store(request: Request) -> Store:
     """The store opened at start-up; 503 until it is."""
     store = getattr(request.app.state, "store", None)
     if store is None:
