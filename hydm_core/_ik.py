@@ -11,10 +11,17 @@ for robustness (see ``docs/paper-notes.md``):
   (``s6 = s234 n_x - c234 n_z``, ``c6 = c5 (c234 n_x + s234 n_z) + s5 n_y`` in {1}),
   which replaces Eq. (35)'s ``arccos`` and the sign rule of Eq. (36) and stays
   accurate near the wrist singularity;
+* |sin theta5| comes from ``hypot(a . x1, a_z)``, not ``sqrt(1 - c5^2)``, which
+  cancels catastrophically near the wrist singularity;
 * theta4 = theta234 - theta2 - theta3, with theta234 from Eqs. (15)-(16), instead
   of Eqs. (29)-(34) (same result, fewer operations, no ``arcsin`` branch loss);
 * at the reach boundary a cosine of theta3 a hair past +-1 (within
-  ``REACH_TOLERANCE_MM`` of the boundary) is clipped, not turned into NaN.
+  ``REACH_TOLERANCE_MM`` of the boundary) is clipped, not turned into NaN;
+* with the wrist centre on the z0 axis Eq. (12) is 0 = 0: theta1 is searched
+  outward from the seed's for the first within-limits solution (``_ik_scalar``);
+* unreachable poses get a reason: out of reach (checked first, so a far target
+  with a singular orientation is "out of reach"), wrist singular, or outside the
+  limits (which joint, by how much).
 
 Branch index ``b = 4 * shoulder + 2 * wrist + elbow`` (each bit 0 for the first
 name), labels in :data:`BRANCH_LABELS`. The paper's single branch is
@@ -55,7 +62,7 @@ REACH_TOLERANCE_MM = 1e-6
 WRIST_SINGULAR_SIN = 1e-7
 """``|sin theta5|`` below this is the wrist singularity (axes 4 and 6 aligned) [-]."""
 SHOULDER_SINGULAR_MM = 1e-9
-"""Wrist centre this close to the z0 axis: theta1 is free and taken from the seed [mm]."""
+"""Wrist centre this close to the z0 axis: theta1 is free, searched from the seed's [mm]."""
 RESIDUAL_POSITION_MM = 1e-4
 """A branch whose FK misses the target by more than this is not a solution [mm]."""
 RESIDUAL_ORIENTATION_DEG = 1e-4
@@ -70,8 +77,6 @@ BRANCH_LABELS: tuple[str, ...] = tuple(
     for elbow in ("-", "+")
 )
 """Label of each branch index (see the module docstring)."""
-
-JOINT_NAMES = ("theta1", "theta2", "theta3", "theta4", "theta5", "theta6")
 
 
 class IKStatus(enum.IntEnum):
@@ -164,8 +169,8 @@ class BranchTable:
                 full[:] = True
             else:
                 full[np.arange(count)[:, None], self.index] = True
-        elif self.index is None:
-            full = values
+        elif self.index is None:  # the columns themselves, unless rows are about to be overwritten
+            full = values.copy() if self.full_rows.size else values
         else:
             full = np.full((count, 8, *tail), self._EMPTY[name], dtype=values.dtype)
             full[np.arange(count)[:, None], self.index] = values
