@@ -130,6 +130,7 @@ class BranchTable:
         self.columns = columns
         self.full_rows = self._NO_ROWS if full_rows is None else full_rows
         self.full = {} if full is None else full
+        self._pending: tuple[list[tuple], list[bool], bool] | None = None
 
     @classmethod
     def of_one_pose(cls, branches: list[tuple], within: list[bool], complete: bool) -> BranchTable:
@@ -143,7 +144,9 @@ class BranchTable:
         return table
 
     def _materialise(self) -> None:
-        branches, within, complete = self.__dict__.pop("_pending")
+        assert self._pending is not None
+        branches, within, complete = self._pending
+        self._pending = None
         if complete:
             branches = sorted(branches, key=lambda b: b[0])
         else:
@@ -159,7 +162,7 @@ class BranchTable:
 
     def expand(self, name: str) -> NDArray:
         """Column ``name`` for all 8 branches, shape ``B + (8, ...)``; ``"enumerated"`` is derived."""
-        if "_pending" in self.__dict__:
+        if self._pending is not None:
             self._materialise()
         values = self.columns["solvable" if name == "enumerated" else name]
         count, tail = values.shape[0], values.shape[2:]
@@ -283,8 +286,8 @@ class IKResult:
                 "has no unique solution (theta5 = 0 or 180 deg, outside any sensible limits)"
             )
         if status is IKStatus.OUT_OF_REACH:
-            excess = float(np.nanmin(self.reach_excess_mm[index]))
-            return f"out of reach: the wrist centre is {excess:.1f} mm outside the arm's reach for this posture"
+            beyond = float(np.nanmin(self.reach_excess_mm[index]))
+            return f"out of reach: the wrist centre is {beyond:.1f} mm outside the arm's reach for this posture"
         excess = limit_excess(self.solutions[(*index, branch)], self.limits_rad, self.continuous)
         parts = []
         for j in np.flatnonzero(excess != 0.0):

@@ -14,7 +14,7 @@ from __future__ import annotations
 from typing import TYPE_CHECKING
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from ._ik import (
     ALL_BRANCHES,
@@ -125,7 +125,7 @@ class _Outputs:
         )
 
 
-def solve_batch(robot: Robot, T_world_tool: object, seed: NDArray[np.float64] | None, plan: BranchPlan) -> IKResult:
+def solve_batch(robot: Robot, T_world_tool: ArrayLike, seed: NDArray[np.float64] | None, plan: BranchPlan) -> IKResult:
     """IK of poses (..., 4, 4) [mm] with seeds broadcastable to (..., 6) [rad]; see ``_ik.solve_ik``."""
     T = as_finite_array(T_world_tool, "T_world_tool", (4, 4))
     batch = T.shape[:-2]
@@ -361,4 +361,4 @@ def _choose(
             within &= (q > lower[j]) & (q < upper[j])
         distance += np.square(q - seed[:, j, None])
     best = np.argmin(np.where(within, distance, np.inf), axis=1)
-    return within, best, within.any(axis=1)
+    return within, best, np.asarray(within.any(axis=1))

@@ -253,22 +253,21 @@ def _choose(
         chosen = next(b for b in branches if b[0] == best)
         joints, pos_best, ori_best = chosen[1], chosen[3], chosen[4]
     else:
-        branch, joints, pos_best, ori_best = nearest, _NAN_ROW, _NAN, _NAN
+        branch, joints, pos_best, ori_best = nearest, list(_NAN_ROW), _NAN, _NAN
         if nearest >= 0:
             status = IKStatus.OUTSIDE_LIMITS
         elif wrist_singular and bound_excess <= REACH_TOLERANCE_MM:
             status = IKStatus.WRIST_SINGULAR
         else:
             status = IKStatus.OUT_OF_REACH
-    # 0-d results as numpy scalars: they index and broadcast like 0-d arrays, at a fraction of the cost.
     return IKResult(
         joints=np.array(joints),
-        reachable=np.bool_(best >= 0),
-        status=np.int8(status),
-        branch=np.int8(branch),
-        chosen_position_error_mm=np.float64(pos_best),
-        chosen_orientation_error_deg=np.float64(ori_best),
-        wrist_singular=np.bool_(wrist_singular),
+        reachable=np.array(best >= 0),
+        status=np.array(status, dtype=np.int8),
+        branch=np.array(branch, dtype=np.int8),
+        chosen_position_error_mm=np.array(pos_best),
+        chosen_orientation_error_deg=np.array(ori_best),
+        wrist_singular=np.array(wrist_singular),
         table=BranchTable.of_one_pose(branches, within, plan.is_all),
         limits_rad=robot.limits_rad,
         continuous=continuous,

@@ -106,7 +106,7 @@ def robot_to_urdf(robot: Robot) -> str:
         limit = {"effort": "0", "velocity": _fmt(robot.max_velocity_rad_s[i])}
         if not continuous:
             limit = {"lower": _fmt(robot.limits_rad[i, 0]), "upper": _fmt(robot.limits_rad[i, 1]), **limit}
-        ET.SubElement(joint, "limit", **limit)
+        ET.SubElement(joint, "limit", attrib=limit)
 
     joint = ET.SubElement(root, "joint", name="tool_joint", type="fixed")
     _origin(joint, np.asarray(robot.T_flange_tool))
