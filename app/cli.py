@@ -72,8 +72,16 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``hydm`` console command."""
+    from pydantic import ValidationError
+
     args = build_parser().parse_args(argv)
-    return int(args.func(args))
+    try:
+        return int(args.func(args))
+    except ValidationError as exc:  # a bad HYDM_* environment variable: name it, no traceback
+        for error in exc.errors():
+            field = ".".join(str(part) for part in error["loc"])
+            print(f"hydm {args.command}: invalid setting HYDM_{field.upper()}: {error['msg']}", file=sys.stderr)
+        return 2
 
 
 if __name__ == "__main__":
