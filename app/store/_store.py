@@ -229,7 +229,7 @@ class Store:
             sets.append("name = ?")
             params.append(name)
         if position_mm is not _UNSET:
-            columns = ("x_mm", "y_mm", "z_mm", "alpha_deg", "beta_deg", "gamma_deg")
+            columns: tuple[str, ...] = ("x_mm", "y_mm", "z_mm", "alpha_deg", "beta_deg", "gamma_deg")
             columns += tuple(f"j{i}_deg" for i in range(1, 7))
             values = (
                 *_vector(position_mm, 3, "position_mm"),

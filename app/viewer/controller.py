@@ -23,6 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import viser
+from numpy.typing import ArrayLike
 
 from app.store import Store
 from hydm_core import Robot
@@ -158,7 +159,7 @@ class ViewerController:
             return self._state
         return self.apply_target(preset.target)
 
-    def move_target_in_scene(self, position_m: Sequence[float], wxyz: Sequence[float], dragging: bool) -> ViewerState:
+    def move_target_in_scene(self, position_m: ArrayLike, wxyz: ArrayLike, dragging: bool) -> ViewerState:
         """The gizmo moved to ``position_m`` [m], ``wxyz``; ``dragging`` while the drag goes on."""
         with self._lock:
             self._halt_playback()
@@ -208,9 +209,10 @@ class ViewerController:
         with self._lock:
             outcome = self.plans.save_pose(name, self._state.target, seed_rad=self._state.joints_rad, note=note)
             if outcome.ok:
+                assert outcome.record is not None  # a saved pose always comes with its record
                 self.refresh_store(select_pose=outcome.record.name)
-                self.plans_panel.pose_name.value = ""
-                self.plans_panel.pose_note.value = ""
+                self.plans_panel.pose_name.value = ""  # type: ignore[misc]  # viser's stub marks .value read-only; it has a setter
+                self.plans_panel.pose_note.value = ""  # type: ignore[misc]  # viser's stub marks .value read-only; it has a setter
             return self._say(outcome)
 
     def recall_pose(self, name: str) -> Outcome:
@@ -265,7 +267,8 @@ class ViewerController:
             if outcome.ok:
                 self.draft = PlanDraft()
                 self.plans_panel.show_draft(self.draft.markdown())
-                self.plans_panel.plan_name.value = ""
+                self.plans_panel.plan_name.value = ""  # type: ignore[misc]  # viser's stub marks .value read-only; it has a setter
+                assert outcome.record is not None  # a saved plan always comes with its record
                 self.refresh_store(select_plan=outcome.record.name)
             return self._say(outcome)
 
@@ -274,7 +277,8 @@ class ViewerController:
             return self._no_store()
         with self._lock:
             outcome = self.plans.delete_plan(name)
-            if outcome.ok and self.preview is not None and self.preview.plan.id == outcome.record.id:
+            deleted = outcome.record if outcome.ok else None  # a deleted plan always comes with its record
+            if deleted is not None and self.preview is not None and self.preview.plan.id == deleted.id:
                 self._halt_playback()
                 self.preview = None
                 with self.server.atomic():

@@ -60,16 +60,19 @@ def joint_label(index: int, near: bool = False) -> str:
 
 
 class ViewerActions(Protocol):
-    """What the panels ask the viewer to do (implemented by ``ViewerController``)."""
+    """What the panels ask the viewer to do (implemented by ``ViewerController``).
 
-    def set_target_field(self, field: str, value: float) -> None: ...
-    def set_joint(self, index: int, value_deg: float) -> None: ...
-    def set_mode(self, mode: Mode) -> None: ...
-    def select_branch(self, branch: int) -> None: ...
-    def apply_preset(self, name: str) -> None: ...
-    def set_ghosts_visible(self, visible: bool) -> None: ...
-    def set_frames_visible(self, visible: bool) -> None: ...
-    def set_workspace_visible(self, visible: bool) -> None: ...
+    The panels ignore what an action returns (the controller returns the new state).
+    """
+
+    def set_target_field(self, field: str, value: float) -> object: ...
+    def set_joint(self, index: int, value_deg: float) -> object: ...
+    def set_mode(self, mode: Mode) -> object: ...
+    def select_branch(self, branch: int) -> object: ...
+    def apply_preset(self, name: str) -> object: ...
+    def set_ghosts_visible(self, visible: bool) -> object: ...
+    def set_frames_visible(self, visible: bool) -> object: ...
+    def set_workspace_visible(self, visible: bool) -> object: ...
 
 
 class PlansActions(Protocol):
@@ -156,14 +159,14 @@ class ViewerGui:
             self.ghosts = gui.add_checkbox("Ghost branches", True, hint="other IK solutions; pink = outside limits")
             self.frames = gui.add_checkbox("Joint frames", False)
             self.workspace = gui.add_checkbox("Workspace cloud", False, hint="TCP positions sampled inside the limits")
-            self.ghosts.on_update(lambda ev: _from_browser(ev) and actions.set_ghosts_visible(ev.target.value))
-            self.frames.on_update(lambda ev: _from_browser(ev) and actions.set_frames_visible(ev.target.value))
-            self.workspace.on_update(lambda ev: _from_browser(ev) and actions.set_workspace_visible(ev.target.value))
+            self.ghosts.on_update(self._on_ghosts)
+            self.frames.on_update(self._on_frames)
+            self.workspace.on_update(self._on_workspace)
         with gui.add_folder("Presets", order=PANEL_ORDER["presets"]):
             names = tuple(self.presets) or ("-",)
             self.preset = gui.add_dropdown("Preset", names, initial_value=names[0])
             self.preset_go = gui.add_button("Go to preset")
-            self.preset_go.on_click(lambda ev: _from_browser(ev) and actions.apply_preset(self.preset.value))
+            self.preset_go.on_click(self._on_preset_go)
         self.show(state)
 
     # ----------------------------------------------------------- callbacks
@@ -189,6 +192,22 @@ class ViewerGui:
         if _from_browser(event) and event.target.value in BRANCH_LABELS:
             self.actions.select_branch(BRANCH_LABELS.index(event.target.value))
 
+    def _on_ghosts(self, event: viser.GuiEvent) -> None:
+        if _from_browser(event):
+            self.actions.set_ghosts_visible(event.target.value)
+
+    def _on_frames(self, event: viser.GuiEvent) -> None:
+        if _from_browser(event):
+            self.actions.set_frames_visible(event.target.value)
+
+    def _on_workspace(self, event: viser.GuiEvent) -> None:
+        if _from_browser(event):
+            self.actions.set_workspace_visible(event.target.value)
+
+    def _on_preset_go(self, event: viser.GuiEvent) -> None:
+        if _from_browser(event):
+            self.actions.apply_preset(self.preset.value)
+
     # ------------------------------------------------------------- showing
     @staticmethod
     def _display(field: str, value: float) -> float:
@@ -197,18 +216,18 @@ class ViewerGui:
     def show(self, state: ViewerState) -> None:
         """Push ``state`` into every widget (Python-side sets; callbacks ignore them)."""
         for field, slider in self.target_sliders.items():
-            slider.value = self._display(field, getattr(state.target, field))
+            slider.value = self._display(field, getattr(state.target, field))  # type: ignore[misc]  # viser's stub marks .value read-only; it has a setter
         ik = state.mode is Mode.IK
-        self.mode.value = state.mode.value
+        self.mode.value = state.mode.value  # type: ignore[misc]  # viser's stub marks .value read-only; it has a setter
         for slider, readout in zip(self.joint_sliders, state.readouts, strict=True):
-            slider.value = round(readout.value_deg, 1)
+            slider.value = round(readout.value_deg, 1)  # type: ignore[misc]  # viser's stub marks .value read-only; it has a setter
             slider.disabled = ik
             slider.label = joint_label(readout.index, readout.near_limit)
         several = len(state.candidates) > 1
         if several:
             self.solution.options = tuple(BRANCH_LABELS[b] for b in state.candidates)
             if state.branch in state.candidates:
-                self.solution.value = BRANCH_LABELS[state.branch]
+                self.solution.value = BRANCH_LABELS[state.branch]  # type: ignore[misc]  # viser's stub marks .value read-only; it has a setter
         self.solution_folder.visible = several
         self.status.content = status_markdown(state)
         self.readout.content = joints_markdown(state)

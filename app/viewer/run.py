@@ -65,24 +65,24 @@ def start_viewer(
     """
     robot = Robot.default() if robot is None else robot
     presets = load_presets(presets_path)
-    owns_store = store is None and data_dir is not None
-    if owns_store:
-        store = Store(data_dir)
+    opened: Store | None = None  # the store opened here on ``data_dir``: ours to close
+    if store is None and data_dir is not None:
+        store = opened = Store(data_dir)
     try:
         server = viser.ViserServer(host=host, port=port, verbose=verbose)
     except BaseException:
-        if owns_store:
-            store.close()
+        if opened is not None:
+            opened.close()
         raise
     try:
         server.gui.configure_theme(control_width="large")
         controller = ViewerController(server, robot, presets, store=store)
     except BaseException:
         server.stop()
-        if owns_store:
-            store.close()
+        if opened is not None:
+            opened.close()
         raise
-    return RunningViewer(server, controller, host, store, owns_store)
+    return RunningViewer(server, controller, host, store, opened is not None)
 
 
 @contextmanager

@@ -123,7 +123,7 @@ class ArmScene:
         ]
         self.ghosts_enabled = True
         self.workspace: viser.PointCloudHandle | None = None
-        self.plan_nodes: dict[str, object] = {}
+        self.plan_nodes: dict[str, viser.SceneNodeHandle] = {}
         self.show(state)
 
     # ------------------------------------------------------------- building
@@ -180,11 +180,12 @@ class ArmScene:
         self.target_marker = self.scene.add_icosphere(
             "/target/marker", radius=0.55 * self.radius_m, color=TARGET_OK_COLOR, opacity=0.85
         )
+        x_m, y_m, z_m = ((lo / MM_PER_M, hi / MM_PER_M) for lo, hi in target_box_mm(self.robot))
         self.gizmo = self.scene.add_transform_controls(
             "/target_gizmo",
             scale=max(0.25, 0.16 * reach_m),
             depth_test=False,
-            translation_limits=tuple((lo / MM_PER_M, hi / MM_PER_M) for lo, hi in target_box_mm(self.robot)),
+            translation_limits=(x_m, y_m, z_m),
         )
 
     # ------------------------------------------------------------- updating

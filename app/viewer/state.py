@@ -320,7 +320,7 @@ class Planner:
 
     def _ghosts(self, result, drawn_branch: int) -> tuple[Ghost, ...]:
         return tuple(
-            Ghost(b, tuple(float(v) for v in result.solutions[b]), bool(result.within_limits[b]))
+            Ghost(int(b), tuple(float(v) for v in result.solutions[b]), bool(result.within_limits[b]))
             for b in np.flatnonzero(result.solvable)
             if b != drawn_branch
         )

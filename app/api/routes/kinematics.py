@@ -82,15 +82,15 @@ def _json(payload: dict[str, Any]) -> Response:
     return Response(pydantic_core.to_json(payload, inf_nan_mode="null"), media_type="application/json")
 
 
-@router.post("/fk", summary="Forward kinematics", dependencies=JSON_BODY)
-async def fk(request: FKRequest, robot: RobotDep) -> FKResponse:
+@router.post("/fk", summary="Forward kinematics", dependencies=JSON_BODY, response_model=FKResponse)
+async def fk(request: FKRequest, robot: RobotDep) -> dict[str, Any]:
     """Joints [deg] -> the tool pose in every representation, the joint frames, and limit violations."""
     q = np.radians(np.asarray(request.joints_deg, dtype=np.float64))[None]
     return fk_results(robot, q, request.include_frames)[0]
 
 
-@router.post("/ik", summary="Inverse kinematics", dependencies=JSON_BODY)
-async def ik(request: IKRequest, robot: RobotDep, http: Request) -> IKResponse:
+@router.post("/ik", summary="Inverse kinematics", dependencies=JSON_BODY, response_model=IKResponse)
+async def ik(request: IKRequest, robot: RobotDep, http: Request) -> dict[str, Any]:
     """A pose -> the within-limits solution nearest the seed, or why there is none (still a 200).
 
     With ``all_solutions`` every one of the 8 branches is returned, solved or not.
