@@ -41,3 +41,9 @@ def test_the_code_is_lint_clean():
     for args in (["check", "."], ["format", "--check", "."]):
         done = subprocess.run([ruff, *args], cwd=ROOT, capture_output=True, text=True, timeout=120)
         assert done.returncode == 0, f"ruff {' '.join(args)}:\n{done.stdout}{done.stderr}"
+
+
+def test_the_code_type_checks():
+    mypy = shutil.which("mypy") or str(Path(sys.executable).with_name("mypy"))
+    done = subprocess.run([mypy], cwd=ROOT, capture_output=True, text=True, timeout=600)  # files: pyproject
+    assert done.returncode == 0, f"mypy:\n{done.stdout}{done.stderr}"

@@ -19,7 +19,7 @@ All widgets live on ``server.gui``: every browser tab shares one target (see
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Protocol
 
 import viser
@@ -308,8 +308,12 @@ class PlansPanel:
             self.delete_plan_button = gui.add_button("Delete plan", color="red", order=18)
             self.preview = gui.add_markdown("", order=19)
 
-        def on(button, action):
-            button.on_click(lambda event: _from_browser(event) and action())
+        def on(button: viser.GuiButtonHandle, action: Callable[[], object]) -> None:
+            def clicked(event: viser.GuiEvent) -> None:
+                if _from_browser(event):
+                    action()
+
+            button.on_click(clicked)
 
         on(self.save_pose_button, lambda: actions.save_pose(self.pose_name.value, self.pose_note.value))
         on(self.recall_button, lambda: actions.recall_pose(self.pose.value))
