@@ -31,15 +31,20 @@ def joint_angles_shown(page) -> list[float]:
 
 def test_page_connects_and_draws_the_arm(tab, tmp_path):
     page, _ = tab
-    page.wait_for_timeout(1000)  # let the scene render
     canvas = page.locator("canvas").nth(1)  # nth(0) is a 0x0 canvas, nth(1) the 3D view
-    image = decode_png(canvas.screenshot()).astype(float)
-    background = image[5, image.shape[1] // 2]
-    differs = float((np.abs(image - background).sum(-1) > 30).mean())
-    assert image.std() > 5 and differs > 0.01, f"canvas looks blank (std {image.std():.1f}, {differs:.3%})"
-    # The arm's yellow links are on screen, not only grid lines.
-    yellow = (image[..., 0] > 180) & (image[..., 1] > 110) & (image[..., 1] < 200) & (image[..., 2] < 90)
-    assert yellow.mean() > 0.001, "no arm-coloured pixels in the 3D view"
+    seen: dict[str, float] = {}
+
+    def arm_drawn() -> bool:  # software WebGL: poll until the scene has rendered (bounded)
+        image = decode_png(canvas.screenshot()).astype(float)
+        background = image[5, image.shape[1] // 2]
+        seen["std"] = float(image.std())
+        seen["differs"] = float((np.abs(image - background).sum(-1) > 30).mean())
+        # The arm's yellow links are on screen, not only grid lines.
+        yellow = (image[..., 0] > 180) & (image[..., 1] > 110) & (image[..., 1] < 200) & (image[..., 2] < 90)
+        seen["yellow"] = float(yellow.mean())
+        return seen["std"] > 5 and seen["differs"] > 0.01 and seen["yellow"] > 0.001
+
+    assert wait_until(page, arm_drawn, timeout_s=15.0), f"canvas blank or without the arm: {seen}"
     toast_close = page.locator(".mantine-Notification-closeButton")  # "Software WebGL rendering detected"
     if toast_close.count():
         toast_close.first.click()
@@ -83,27 +88,34 @@ def test_gizmo_drag_reaches_python_and_the_sliders(tab, viewer):
     controller.apply_preset("mid-range")
     gizmo = controller.scene.gizmo
     origin = np.array(gizmo.position)
-    client.camera.position = origin + np.array([0.9, -2.2, 0.9])  # pinned view, so we can project
-    client.camera.look_at = origin
-    page.wait_for_timeout(500)
-    cam = client.camera
     W, H = VIEWPORT["width"], VIEWPORT["height"]
     # The gizmo is oriented with the target: grab the cone of its local x arrow.
     x_axis = quaternion_wxyz_to_matrix(np.array(gizmo.wxyz))[:, 0]
-    ox, oy = _project(origin, cam.position, cam.look_at, cam.fov, W, H)
-    gx, gy = _project(origin + 0.9 * gizmo.scale * x_axis, cam.position, cam.look_at, cam.fov, W, H)
-    direction = np.array([gx - ox, gy - oy]) / np.hypot(gx - ox, gy - oy)
     start = controller.state.target.position_mm.copy()
-    page.mouse.move(gx, gy)
-    page.wait_for_timeout(150)
-    page.mouse.down()
-    for k in range(1, 16):
-        page.mouse.move(gx + direction[0] * 4 * k, gy + direction[1] * 4 * k)
-        page.wait_for_timeout(20)
-    page.mouse.up()
-    assert wait_until(page, lambda: np.linalg.norm(controller.state.target.position_mm - start) > 10.0), (
-        "the drag never reached Python"
-    )
+
+    def moved() -> bool:
+        return bool(np.linalg.norm(controller.state.target.position_mm - start) > 10.0)
+
+    # Up to 3 drags: under load the pinned camera may reach the browser after the first press. A viser
+    # that never reports drags to Python (the 1.0.x regression this guards against) fails all three.
+    for _attempt in range(3):
+        client.camera.position = origin + np.array([0.9, -2.2, 0.9])  # pinned view, so we can project
+        client.camera.look_at = origin
+        page.wait_for_timeout(800)
+        cam = client.camera
+        ox, oy = _project(origin, cam.position, cam.look_at, cam.fov, W, H)
+        gx, gy = _project(origin + 0.9 * gizmo.scale * x_axis, cam.position, cam.look_at, cam.fov, W, H)
+        direction = np.array([gx - ox, gy - oy]) / np.hypot(gx - ox, gy - oy)
+        page.mouse.move(gx, gy)
+        page.wait_for_timeout(150)
+        page.mouse.down()
+        for k in range(1, 16):
+            page.mouse.move(gx + direction[0] * 4 * k, gy + direction[1] * 4 * k)
+            page.wait_for_timeout(20)
+        page.mouse.up()
+        if wait_until(page, moved, timeout_s=5.0):
+            break
+    assert moved(), "the drag never reached Python"
     page.wait_for_timeout(300)
     target = controller.state.target
     delta = target.position_mm - start
@@ -168,7 +180,8 @@ def test_a_pose_saved_in_the_panel_is_served_over_http(tab, viewer, data_dir, tm
     assert wait_until(page, lambda: (panel.pose_name.value, panel.pose_note.value) == typed, timeout_s=5.0)
     page.get_by_role("button", name="Save current target").click()
     assert wait_until(page, lambda: "stow from browser" in controller.plans_panel.pose.options, timeout_s=10.0)
-    assert page.get_by_text("Saved pose 'stow from browser'").count() == 1  # the panel says so in the page
+    # The panel says so in the page (the GUI update may reach the browser a moment after Python has it).
+    assert wait_until(page, lambda: page.get_by_text("Saved pose 'stow from browser'").count() == 1, timeout_s=10.0)
     with TestClient(create_app(Settings(data_dir=data_dir))) as api:  # the API on the same store
         items = api.get("/v1/poses").json()["items"]
     (pose,) = [p for p in items if p["name"] == "stow from browser"]
@@ -193,13 +206,16 @@ def test_a_pose_saved_in_the_panel_is_served_over_http(tab, viewer, data_dir, tm
     centre = 0.5 * (path_m.min(axis=0) + path_m.max(axis=0))
     client.camera.position = centre + np.array([1.1, -1.9, 1.1])  # from the front right, above the path
     client.camera.look_at = centre + np.array([0.3, 0.2, -0.35])  # the panel covers the right of the canvas
-    page.wait_for_timeout(700)  # let the path render
     shot = tmp_path / "viewer.png"
-    page.screenshot(path=str(shot))
-    image = decode_png(shot.read_bytes()).astype(int)
-    r, g, b = image[..., 0], image[..., 1], image[..., 2]
-    path_blue = (abs(r - 20) < 40) & (abs(g - 170) < 40) & (abs(b - 230) < 40)
-    assert path_blue.sum() > 50, "no plan-path pixels on screen"
+
+    def path_pixels_on_screen() -> bool:  # software WebGL under load: poll until the path is drawn
+        page.screenshot(path=str(shot))
+        image = decode_png(shot.read_bytes()).astype(int)
+        r, g, b = image[..., 0], image[..., 1], image[..., 2]
+        path_blue = (abs(r - 20) < 40) & (abs(g - 170) < 40) & (abs(b - 230) < 40)
+        return int(path_blue.sum()) > 50
+
+    assert wait_until(page, path_pixels_on_screen, timeout_s=15.0), "no plan-path pixels on screen"
     if os.environ.get("HYDM_UPDATE_SCREENSHOT") == "1":
         DOCS_SCREENSHOT.write_bytes(shot.read_bytes())
     controller.stop_preview()
