@@ -21,8 +21,10 @@ Semantics (long form in ``docs/plans.md``):
   (IK at save time), and the store requires them.
 * Plans refer to poses by id. Editing a pose changes every plan using it;
   deleting a pose that a plan uses is refused (:class:`PoseInUseError`).
-* Thread-safe: one connection per thread (FastAPI's threadpool, the viewer's
-  thread); SQLite serialises writers, ``busy_timeout`` makes them wait.
+* Thread-safe: one connection per ``Store``, used by one thread at a time (FastAPI's
+  threadpool, the viewer's threads take turns); across processes (or two ``Store``
+  objects on one file, as in ``hydm serve``) SQLite serialises writers and
+  ``busy_timeout`` makes them wait.
 """
 
 from ._errors import DuplicateNameError as DuplicateNameError

@@ -46,8 +46,8 @@ class Store:
     """Poses and plans in ``<data_dir>/hydm.sqlite3``. Safe to share between threads.
 
     Opening creates the directory and the file if needed and applies pending
-    migrations. Each thread gets its own connection on first use; :meth:`close`
-    closes them all.
+    migrations. One connection, taken in turn by the threads that use the store
+    (a lock); :meth:`close` closes it.
 
     Raises (every method): :class:`InvalidRecordError` for bad fields,
     :class:`NotFoundError`, :class:`DuplicateNameError`, :class:`PoseInUseError`,
@@ -58,22 +58,22 @@ class Store:
         self.data_dir = Path(data_dir)
         self.data_dir.mkdir(parents=True, exist_ok=True)
         self.path = self.data_dir / DATABASE_FILE
-        self._local = threading.local()
-        self._connections: list[sqlite3.Connection] = []
-        self._lock = threading.Lock()
+        # One connection, used by one thread at a time (the store sees a few writes a minute): a
+        # connection per thread leaked two file descriptors for every short-lived worker thread.
+        self._guard = threading.RLock()
+        self._conn: sqlite3.Connection | None = None
         self._closed = False
         self._migrate()
 
     # ------------------------------------------------------------ connections
     def _connect(self) -> sqlite3.Connection:
-        conn = getattr(self._local, "conn", None)
-        if conn is not None:
-            return conn
+        """The connection (opened on first use); call with ``self._guard`` held."""
+        if self._conn is not None:
+            return self._conn
         if self._closed:
             raise RuntimeError("the store is closed")
-        # isolation_level=None: no implicit transactions; every write below opens
-        # its own BEGIN IMMEDIATE. check_same_thread=False only so that close()
-        # may close other threads' connections; each is used by its own thread.
+        # isolation_level=None: no implicit transactions; every write below opens its own
+        # BEGIN IMMEDIATE. check_same_thread=False: threads take turns under self._guard.
         conn = sqlite3.connect(self.path, timeout=BUSY_TIMEOUT_S, isolation_level=None, check_same_thread=False)
         conn.row_factory = sqlite3.Row
         mode = conn.execute("PRAGMA journal_mode=WAL").fetchone()[0]
@@ -82,41 +82,43 @@ class Store:
             raise RuntimeError(f"{self.path}: cannot switch to WAL journal mode (got {mode!r})")
         conn.execute("PRAGMA synchronous=FULL")
         conn.execute("PRAGMA foreign_keys=ON")
-        self._local.conn = conn
-        with self._lock:
-            self._connections.append(conn)
+        self._conn = conn
         return conn
 
     @contextmanager
     def _write(self) -> Iterator[sqlite3.Connection]:
-        """One write transaction: ``BEGIN IMMEDIATE`` ... ``COMMIT`` (rolled back on any error)."""
-        conn = self._connect()
-        conn.execute("BEGIN IMMEDIATE")
-        try:
-            yield conn
-        except BaseException:
-            conn.execute("ROLLBACK")
-            raise
-        conn.execute("COMMIT")
+        """One write transaction: ``BEGIN IMMEDIATE`` ... ``COMMIT``, rolled back on any error
+        (a failed ``COMMIT`` included, so the connection never stays inside a transaction)."""
+        with self._guard:
+            conn = self._connect()
+            conn.execute("BEGIN IMMEDIATE")
+            try:
+                yield conn
+                conn.execute("COMMIT")
+            except BaseException:
+                if conn.in_transaction:
+                    conn.execute("ROLLBACK")
+                raise
 
     @contextmanager
     def _read(self) -> Iterator[sqlite3.Connection]:
         """One read transaction: a consistent snapshot for multi-statement reads."""
-        conn = self._connect()
-        conn.execute("BEGIN")
-        try:
-            yield conn
-        finally:
-            conn.execute("COMMIT")
+        with self._guard:
+            conn = self._connect()
+            conn.execute("BEGIN")
+            try:
+                yield conn
+            finally:
+                if conn.in_transaction:
+                    conn.execute("COMMIT")
 
     def close(self) -> None:
-        """Close every connection (call at shutdown; the store is unusable afterwards)."""
-        with self._lock:
+        """Close the connection (call at shutdown; the store is unusable afterwards)."""
+        with self._guard:
             self._closed = True
-            connections, self._connections = self._connections, []
-        for conn in connections:
+            conn, self._conn = self._conn, None
+        if conn is not None:
             conn.close()
-        self._local = threading.local()
 
     def __enter__(self) -> Store:
         return self
@@ -150,11 +152,13 @@ class Store:
 
     def schema_version(self) -> int:
         """The schema version of the open database."""
-        return int(self._connect().execute("SELECT MAX(version) FROM schema_migrations").fetchone()[0])
+        with self._read() as conn:
+            return int(conn.execute("SELECT MAX(version) FROM schema_migrations").fetchone()[0])
 
     def integrity_check(self) -> str:
         """``PRAGMA integrity_check``: ``"ok"`` for a sound database."""
-        return str(self._connect().execute("PRAGMA integrity_check").fetchone()[0])
+        with self._read() as conn:
+            return str(conn.execute("PRAGMA integrity_check").fetchone()[0])
 
     # ------------------------------------------------------------------ poses
     def create_pose(
@@ -185,14 +189,16 @@ class Store:
 
     def get_pose(self, pose_id: int) -> PoseRecord:
         """The pose with this id. Raises :class:`NotFoundError`."""
-        row = self._connect().execute(f"SELECT {_POSE_COLUMNS} FROM poses WHERE id = ?", (_id(pose_id),)).fetchone()
+        with self._read() as conn:
+            row = conn.execute(f"SELECT {_POSE_COLUMNS} FROM poses WHERE id = ?", (_id(pose_id),)).fetchone()
         if row is None:
             raise NotFoundError("pose", pose_id)
         return _pose(row)
 
     def find_pose(self, name: str) -> PoseRecord | None:
         """The pose with this name, or ``None``."""
-        row = self._connect().execute(f"SELECT {_POSE_COLUMNS} FROM poses WHERE name = ?", (name.strip(),)).fetchone()
+        with self._read() as conn:
+            row = conn.execute(f"SELECT {_POSE_COLUMNS} FROM poses WHERE name = ?", (name.strip(),)).fetchone()
         return None if row is None else _pose(row)
 
     def list_poses(self, limit: int = 100, offset: int = 0) -> Page[PoseRecord]:

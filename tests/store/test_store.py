@@ -323,3 +323,20 @@ def test_kill_9_during_a_burst_leaves_a_valid_database_with_every_acknowledged_w
     assert set(acknowledged) <= stored
     # At most the one write in flight at the kill can be present without an acknowledgement.
     assert total - len(acknowledged) in (0, 1)
+
+
+def test_short_lived_threads_do_not_pile_up_open_files(tmp_path):
+    # A web server's worker threads come and go; each must not leave a connection (2 fds) behind.
+    store = Store(tmp_path)
+    add_pose(store, "p")
+
+    def fds() -> int:
+        return len(os.listdir("/proc/self/fd"))
+
+    before = fds()
+    for _ in range(50):
+        worker = threading.Thread(target=lambda: store.list_poses(limit=10, offset=0))
+        worker.start()
+        worker.join()
+    assert fds() <= before + 2
+    store.close()
