@@ -27,6 +27,7 @@ from ._rotations import matrix_to_euler_zyz as matrix_to_euler_zyz
 from ._rotations import matrix_to_quaternion_wxyz as matrix_to_quaternion_wxyz
 from ._rotations import quaternion_wxyz_to_matrix as quaternion_wxyz_to_matrix
 from ._rotations import rotation_angle_between as rotation_angle_between
+from ._rotations import wrap_to_pi as wrap_to_pi
 from ._trajectory import PlanStep as PlanStep
 from ._trajectory import Segment as Segment
 from ._trajectory import Trajectory as Trajectory

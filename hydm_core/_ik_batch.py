@@ -32,6 +32,7 @@ from ._ik import (
 )
 from ._ik_scalar import solve_flange
 from ._rotations import as_finite_array
+from ._rotations import wrap_to_pi as wrap
 
 if TYPE_CHECKING:
     from ._robot import Robot
@@ -39,14 +40,7 @@ if TYPE_CHECKING:
 CHUNK_POSES = 4096
 """Poses solved per vectorised step: large enough to amortise numpy's per-call cost,
 small enough for the temporaries to stay in cache."""
-_TWO_PI = 2.0 * np.pi
-_INV_TWO_PI = 1.0 / _TWO_PI
 _INV_SQRT8 = 1.0 / np.sqrt(8.0)
-
-
-def wrap(angle: NDArray[np.float64]) -> NDArray[np.float64]:
-    """Angles [rad] wrapped to [-pi, pi) (``floor`` is several times faster than ``%`` on floats)."""
-    return angle - _TWO_PI * np.floor((angle + np.pi) * _INV_TWO_PI)
 
 
 class _Outputs:

@@ -56,6 +56,16 @@ def as_finite_array(value: ArrayLike, name: str, trailing: tuple[int, ...]) -> N
     return array
 
 
+_TWO_PI = 2.0 * np.pi
+_INV_TWO_PI = 1.0 / _TWO_PI
+
+
+def wrap_to_pi(angle: ArrayLike) -> NDArray[np.float64]:
+    """Angles [rad] wrapped to [-pi, pi), any shape (``floor`` is several times faster than ``%`` on floats)."""
+    a = np.asarray(angle, dtype=np.float64)
+    return a - _TWO_PI * np.floor((a + np.pi) * _INV_TWO_PI)
+
+
 def rot_x(angle: ArrayLike) -> NDArray[np.float64]:
     """Rotation about x by ``angle`` [rad], shape ``(...) -> (..., 3, 3)``."""
     c, s = np.cos(angle), np.sin(angle)

@@ -50,6 +50,7 @@ from ._rotations import (
     matrix_to_quaternion_wxyz,
     quaternion_wxyz_to_matrix,
 )
+from ._rotations import wrap_to_pi as wrap
 
 if TYPE_CHECKING:
     from ._robot import Robot
@@ -403,7 +404,7 @@ def _walk_line(
     for k in range(solutions.shape[0]):
         candidates = solutions[k]
         # Continuous joints: the 2 pi-equivalent nearest the previous point.
-        unwrapped = previous + (candidates - previous + np.pi) % (2.0 * np.pi) - np.pi
+        unwrapped = previous + wrap(candidates - previous)
         candidates = np.where(continuous, unwrapped, candidates)
         jump = np.max(np.abs(candidates - previous), axis=-1)  # (8,), NaN for unsolved branches
         jump_within = np.where(within[k], jump, np.inf)
@@ -525,10 +526,15 @@ def plan_trajectory(
     waypoints: list[int] = [0] * first_move
     total = 1
     t_now = 0.0
+    continuous = np.asarray(robot.continuous)
     for index in range(first_move, len(steps)):
         step = steps[index]
         if step.motion == "joint":
             q_next = _solve_target(robot, step, index, q_prev)
+            # A continuous joint goes the short way (after a linear move it may stand past +-pi):
+            # the target then carries the 2 pi-equivalent of its saved angle nearest the start.
+            short = q_prev + wrap(q_next - q_prev)
+            q_next = np.where(continuous & (np.abs(q_next - q_prev) > np.pi), short, q_next)
             minimum = joint_move_duration(
                 q_prev, q_next, robot.max_velocity_rad_s, robot.max_acceleration_rad_s2, step.speed
             )

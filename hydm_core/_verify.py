@@ -13,6 +13,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ._errors import InvalidInputError
+from ._rotations import wrap_to_pi
 
 if TYPE_CHECKING:
     from ._robot import Robot
@@ -96,7 +97,7 @@ def verify(robot: Robot, samples: int, seed: int = 0, chunk: int = 100_000) -> V
         result = robot.ik(T)
         elapsed += time.perf_counter() - start
         diff = result.joints - q
-        diff = np.where(continuous, (diff + np.pi) % (2 * np.pi) - np.pi, diff)
+        diff = np.where(continuous, wrap_to_pi(diff), diff)
         err = np.max(np.abs(diff), axis=-1)
         bad = ~result.reachable | ~(err <= JOINT_TOLERANCE_RAD)
         failures += int(np.count_nonzero(bad))
@@ -110,7 +111,7 @@ def verify(robot: Robot, samples: int, seed: int = 0, chunk: int = 100_000) -> V
             max_pos = max(max_pos, float(np.max(result.position_error_mm[ok][rows, chosen])))
             max_ori = max(max_ori, float(np.max(result.orientation_error_deg[ok][rows, chosen])))
         paper_diff = robot.ik_paper(T) - q
-        paper_diff = np.abs(np.where(continuous, (paper_diff + np.pi) % (2 * np.pi) - np.pi, paper_diff))
+        paper_diff = np.abs(np.where(continuous, wrap_to_pi(paper_diff), paper_diff))
         finite = np.all(np.isfinite(paper_diff), axis=-1)
         paper_failures += int(np.count_nonzero(~finite))
         if finite.any():

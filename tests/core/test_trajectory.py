@@ -130,7 +130,11 @@ def test_joint_moves_respect_velocity_and_acceleration_limits_and_use_them(q_sta
         start_joints_rad=q_start,
         options=TrajectoryOptions(rate_hz=rate),
     )
-    np.testing.assert_allclose(trajectory.joints_rad[-1], q_end, atol=1e-9)
+    # The target exactly, joint 6 (continuous) up to a whole turn: it goes the short way round.
+    end_gap = trajectory.joints_rad[-1] - q_end
+    end_gap[5] = math.remainder(end_gap[5], 2 * math.pi)
+    np.testing.assert_allclose(end_gap, 0.0, atol=1e-9)
+    assert abs(trajectory.joints_rad[-1, 5] - q_start[5]) <= math.pi + 1e-12
     v_peak, a_peak = finite_difference_peaks(trajectory.joints_rad, rate)
     v_limit = ROBOT.max_velocity_rad_s * speed
     a_limit = ROBOT.max_acceleration_rad_s2 * speed**2
@@ -355,3 +359,20 @@ def test_a_trajectory_too_large_is_refused_before_it_is_built():
             ROBOT, [PlanStep(ROBOT.fk(Q_A)), PlanStep(ROBOT.fk(Q_B))], options=TrajectoryOptions(max_samples=10)
         )
     assert info.value.reason == "too_many_samples"
+
+
+def test_a_joint_move_after_a_line_past_180_degrees_turns_joint_6_the_short_way():
+    # The line leaves theta6 at 190 deg (unwrapped); the next pose is saved wrapped, at -165 deg = 195 deg.
+    q0, q1 = Q_A.copy(), Q_A.copy()
+    q0[5], q1[5] = math.radians(170.0), math.radians(190.0)
+    q2 = Q_A.copy()
+    q2[5] = math.radians(-165.0)
+    steps = [
+        PlanStep(ROBOT.fk(q0), joints_rad=q0),
+        PlanStep(ROBOT.fk(q1), "linear"),
+        PlanStep(ROBOT.fk(q2), "joint", joints_rad=q2),
+    ]
+    trajectory = plan_trajectory(ROBOT, steps, options=TrajectoryOptions(rate_hz=50))
+    last_move = trajectory.joints_rad[trajectory.segments[-1].start_sample :, 5]
+    assert np.ptp(last_move) < math.radians(6.0)  # 5 deg on, not 355 deg back
+    np.testing.assert_allclose(ROBOT.fk(trajectory.joints_rad[-1]), ROBOT.fk(q2), atol=1e-9)  # lands on the pose
