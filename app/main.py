@@ -146,10 +146,12 @@ def create_app(settings: Settings | None = None, robot: Robot | None = None) -> 
         opened_store = getattr(app.state, "store", None) is None
         if opened_store:  # the poses and plans store, in settings.data_dir
             app.state.store = Store(settings.data_dir)
-        yield
-        if opened_store:
-            app.state.store.close()
-            app.state.store = None
+        try:
+            yield
+        finally:
+            if opened_store:
+                app.state.store.close()
+                app.state.store = None
 
     app = FastAPI(
         title="HydM kinematics API",

@@ -206,3 +206,19 @@ def test_a_trajectory_from_given_start_joints_begins_there(client, poses):
     body = client.post(f"/v1/plans/{plan['id']}/trajectory", json={"start_joints_deg": STOW}).json()
     np.testing.assert_allclose(body["samples"][0]["joints_deg"], STOW, atol=1e-9)
     np.testing.assert_allclose(body["samples"][-1]["joints_deg"], APPROACH, atol=1e-6)
+
+
+def test_the_trajectory_format_follows_the_accept_header_q_values(client, poses):
+    plan = make_plan(client, [{"pose_id": poses["stow"]}, {"pose_id": poses["approach"]}])
+    url = f"/v1/plans/{plan['id']}/trajectory"
+    for accept, wants_csv in (
+        ("text/csv", True),
+        ("application/json", False),
+        ("text/csv;q=0, application/json", False),
+        ("application/json;q=0.5, text/csv", True),
+        ("text/csv;q=0.4, application/json;q=0.9", False),
+        ("*/*", False),
+    ):
+        response = client.post(url, json={"rate_hz": 5}, headers={"Accept": accept})
+        assert response.status_code == 200, accept
+        assert response.headers["content-type"].startswith("text/csv" if wants_csv else "application/json"), accept

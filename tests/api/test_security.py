@@ -1,7 +1,6 @@
 """API-key rules (app/core/security.py), the request caps, and the viewer's bind warning."""
 
 import threading
-import time
 
 import pytest
 from conftest import JOINTS_DEG, ROBOT, assert_problem
@@ -225,17 +224,16 @@ def test_openapi_without_a_key_still_offers_authorize_but_requires_nothing():
 
 
 # ------------------------------------------------------------------ caps
-def test_verify_at_the_default_cap_takes_about_a_second_or_less(tmp_path):
+def test_verify_at_the_default_cap_is_served_and_one_more_sample_is_refused(tmp_path):
     # Body cap, batch cap and the verify cap's 422 are tested in test_errors, test_kinematics, test_verify.
+    # How long the cap takes (about half a second here) is measured by bench/bench_api.py, not asserted:
+    # a wall-clock bound in a test fails at random on a loaded CI machine.
     settings = Settings(data_dir=tmp_path)
     with TestClient(create_app(settings, robot=ROBOT)) as c:
-        c.post("/v1/verify", json={"samples": 1000})  # warm up
-        start = time.perf_counter()
         response = c.post("/v1/verify", json={"samples": settings.max_verify_samples})
-        elapsed = time.perf_counter() - start
         assert response.status_code == 200 and response.json()["samples"] == settings.max_verify_samples
+        assert response.json()["failures"] == 0
         assert_problem(c.post("/v1/verify", json={"samples": settings.max_verify_samples + 1}), 422)
-    assert elapsed < 1.5, f"{settings.max_verify_samples} samples took {elapsed:.2f} s"
 
 
 # ------------------------------------------------------------------ viewer bind warning
@@ -295,3 +293,16 @@ def test_hydm_viewer_and_hydm_serve_warn_when_the_viewer_binds_beyond_loopback(m
     code = run_all(settings, stop=serve_stop, create_api=lambda s: tiny_app, on_ready=lambda a, v: serve_stop.set())
     assert code == 0
     assert "bound to '0.0.0.0'" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("configured", [KEY + "\n", "  " + KEY + " "])
+def test_a_configured_key_with_stray_whitespace_still_matches(configured, tmp_path):
+    with TestClient(create_app(Settings(data_dir=tmp_path, api_key=configured), robot=ROBOT)) as c:
+        assert c.get("/v1/poses", headers={"Authorization": f"Bearer {KEY}"}).status_code == 200
+        body = {"name": "p", "pose": {"position_mm": [1423.8, 0.0, 1321.8], "euler_zyz_deg": [0.0, 80.0, -90.0]}}
+        assert c.post("/v1/poses", json=body, headers={"X-API-Key": KEY}).status_code == 201
+
+
+def test_an_empty_key_setting_means_no_key():
+    assert Settings(api_key="").api_key is None
+    assert Settings(api_key="   ").api_key is None

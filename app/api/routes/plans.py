@@ -133,9 +133,20 @@ def _refusal(exc: TrajectoryError, plan: PlanRecord) -> JSONResponse:
 
 
 def _wants_csv(request: Request) -> bool:
-    accept = request.headers.get("accept", "")
-    types = [part.split(";", 1)[0].strip().lower() for part in accept.split(",")]
-    return "text/csv" in types and "application/json" not in types[: types.index("text/csv")]
+    """CSV when ``Accept`` prefers ``text/csv`` to JSON (q-values first, then order); JSON otherwise."""
+    ranked: list[tuple[float, int, str]] = []
+    for position, part in enumerate(request.headers.get("accept", "").split(",")):
+        media_type, *params = (piece.strip().lower() for piece in part.split(";"))
+        q = 1.0
+        for param in params:
+            if param.startswith("q="):
+                try:
+                    q = float(param[2:])
+                except ValueError:
+                    q = 0.0
+        if q > 0 and media_type in ("text/csv", "application/json", "application/*", "*/*"):
+            ranked.append((-q, position, media_type))
+    return bool(ranked) and min(ranked)[2] == "text/csv"
 
 
 def _csv(trajectory: Trajectory) -> str:
