@@ -7,6 +7,7 @@ The main thread waits for Ctrl-C/SIGTERM, then stops both.
 
 from __future__ import annotations
 
+import sys
 import threading
 from collections.abc import Callable
 from typing import Any
@@ -37,14 +38,14 @@ def run_all(
     """
     import uvicorn
 
-    from app.viewer.run import start_viewer, stop_on_signals
+    from app.viewer.run import STARTUP_ERRORS, start_viewer, stop_on_signals
 
     settings = Settings() if settings is None else settings
     stop = threading.Event() if stop is None else stop
     try:
         api_app = (create_api or _create_api)(settings)
     except Exception as exc:  # an import or configuration error of the API: say so, start nothing
-        print(f"hydm serve: cannot build the REST API: {type(exc).__name__}: {exc}", flush=True)
+        print(f"hydm serve: cannot build the REST API: {type(exc).__name__}: {exc}", file=sys.stderr, flush=True)
         return 2
     server = uvicorn.Server(
         uvicorn.Config(
@@ -62,12 +63,16 @@ def run_all(
     with stop_on_signals(stop):
         try:
             # Same data dir as the API's lifespan: both open a Store on one SQLite file (WAL).
-            viewer = start_viewer(
-                host=settings.viewer_host,
-                port=settings.viewer_port,
-                robot=settings.load_robot(),
-                data_dir=settings.data_dir,
-            )
+            try:
+                viewer = start_viewer(
+                    host=settings.viewer_host,
+                    port=settings.viewer_port,
+                    robot=settings.load_robot(),
+                    data_dir=settings.data_dir,
+                )
+            except STARTUP_ERRORS as exc:  # the same clean exit as `hydm viewer`
+                print(f"hydm serve: {exc}", file=sys.stderr, flush=True)
+                return 2
             api_thread.start()
             deadline = threading.Event()
             for _ in range(int(API_START_TIMEOUT_S / 0.05)):
@@ -75,7 +80,7 @@ def run_all(
                     break
                 deadline.wait(0.05)
             if not server.started:
-                print("hydm serve: the REST API did not start (see the log above)", flush=True)
+                print("hydm serve: the REST API did not start (see the log above)", file=sys.stderr, flush=True)
                 return 1
             api_url = f"http://{settings.host}:{_bound_port(server, settings.port)}/"
             print(f"HydM REST API: {api_url}", flush=True)
@@ -85,7 +90,7 @@ def run_all(
                 on_ready(api_url, viewer.url)
             while not stop.wait(0.5):
                 if not api_thread.is_alive():
-                    print("hydm serve: the REST API stopped", flush=True)
+                    print("hydm serve: the REST API stopped", file=sys.stderr, flush=True)
                     return 1
             return 0
         finally:

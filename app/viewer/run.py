@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import signal
+import sys
 import threading
 from contextlib import contextmanager
 from dataclasses import dataclass
@@ -17,6 +18,10 @@ from hydm_core import HydmError, Robot
 
 from .controller import ViewerController
 from .presets import PresetFileError, load_presets
+
+STARTUP_ERRORS = (HydmError, PresetFileError, StoreError, OSError)
+"""What can stop the viewer from starting, with a message fit for an operator (bad robot or
+presets file, a store it cannot open, a port in use)."""
 
 
 @dataclass
@@ -118,8 +123,8 @@ def run_viewer(
             robot=robot,
             data_dir=settings.data_dir,
         )
-    except (HydmError, PresetFileError, StoreError, OSError) as exc:
-        print(f"hydm viewer: {exc}", flush=True)
+    except STARTUP_ERRORS as exc:
+        print(f"hydm viewer: {exc}", file=sys.stderr, flush=True)
         return 2
     print(f"HydM viewer ({robot.name}): {viewer.url}", flush=True)
     warn_if_viewer_exposed(viewer.host, settings)
