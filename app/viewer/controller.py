@@ -198,9 +198,23 @@ class ViewerController:
             return
         with self._lock:
             poses = [p.name for p in self.plans.poses()]
-            plans = [p.name for p in self.plans.plans()]
-            self.plans_panel.show_lists(poses, plans, select_pose, select_plan)
+            records = self.plans.plans()
+            self.plans_panel.show_lists(poses, [p.name for p in records], select_pose, select_plan)
+            if self.preview is not None:  # deleted or replaced elsewhere (over the API): not drawn any more
+                shown = self.preview.plan
+                current = next((p for p in records if p.id == shown.id), None)
+                if current is None or current.updated_at != shown.updated_at:
+                    changed = "deleted" if current is None else "changed"
+                    self._drop_preview(f"Plan '{shown.name}' was {changed} elsewhere: its preview is cleared.")
         self.server.flush()
+
+    def _drop_preview(self, message: str = "") -> None:
+        """Stop any playback and remove the previewed plan from the scene and the panel (lock held)."""
+        self._halt_playback()
+        self.preview = None
+        with self.server.atomic():
+            self.scene.clear_plan()
+            self.plans_panel.show_preview(message)
 
     def save_pose(self, name: str, note: str = "") -> Outcome:
         """Save the current target as a named pose (IK nearest the drawn arm); refused if unreachable or taken."""
@@ -279,11 +293,7 @@ class ViewerController:
             outcome = self.plans.delete_plan(name)
             deleted = outcome.record if outcome.ok else None  # a deleted plan always comes with its record
             if deleted is not None and self.preview is not None and self.preview.plan.id == deleted.id:
-                self._halt_playback()
-                self.preview = None
-                with self.server.atomic():
-                    self.scene.clear_plan()
-                    self.plans_panel.show_preview("")
+                self._drop_preview()
             self.refresh_store()
             return self._say(outcome)
 

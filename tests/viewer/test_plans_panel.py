@@ -464,3 +464,23 @@ def test_hydm_viewer_opens_the_store_in_the_data_dir(tmp_path, monkeypatch, caps
         assert store.find_pose("p") is not None
     with pytest.raises(RuntimeError):  # run_viewer closed the store it opened
         started[0].store.list_poses()
+
+
+@pytest.mark.parametrize("change", ["delete", "replace"])
+def test_a_previewed_plan_deleted_or_replaced_over_http_leaves_the_scene(viewer, api, change):
+    c = viewer.controller
+    save_at_joints(c, "stow", STOW)
+    save_at_joints(c, "approach", APPROACH)
+    for name in ("stow", "approach"):
+        c.add_plan_step(name, "joint")
+    plan = c.save_plan("job").record
+    assert c.preview_plan("job", autoplay=True).ok and "/plan/path" in c.scene.plan_nodes
+    if change == "delete":
+        assert api.delete(f"/v1/plans/{plan.id}").status_code == 204
+    else:
+        steps = [{"pose_id": s.pose_id} for s in reversed(plan.steps)]
+        assert api.put(f"/v1/plans/{plan.id}", json={"name": "job", "steps": steps}).status_code == 200
+    c.refresh_store()  # what the 2 s poll does
+    assert c.preview is None and c.playback is None
+    assert c.scene.plan_nodes == {}
+    assert ("deleted" if change == "delete" else "changed") + " elsewhere" in c.plans_panel.preview.content
