@@ -16,6 +16,7 @@ plans written over the REST API appear in the dropdowns.
 
 from __future__ import annotations
 
+import logging
 import threading
 import time
 from collections.abc import Callable, Sequence
@@ -38,6 +39,9 @@ FRAME_S = 1.0 / 30.0
 """Period of the preview animation [s] (it shows the trajectory sample due at each frame)."""
 POLL_S = 2.0
 """How often the panel re-reads the store's pose and plan names [s] (changes made over the API)."""
+
+
+log = logging.getLogger("hydm.viewer")
 
 
 @dataclass(eq=False)
@@ -75,6 +79,8 @@ class ViewerController:
         self.playback: Playback | None = None
         self._clock = clock
         self._closed = threading.Event()
+        self._threads: list[threading.Thread] = []
+        self._poll_failed = False
         self._lock = threading.RLock()
         self._state = self.planner.initial()
         reach_m = robot.reach_mm / 1000.0
@@ -91,13 +97,22 @@ class ViewerController:
                 self.refresh_store()
                 self.plans_panel.show_draft(self.draft.markdown())
             if poll_s:
-                threading.Thread(target=self._poll, args=(poll_s,), name="hydm-viewer-poll", daemon=True).start()
+                self._start_thread(self._poll, (poll_s,), "hydm-viewer-poll")
+
+    def _start_thread(self, target: Callable[..., None], args: tuple, name: str) -> None:
+        thread = threading.Thread(target=target, args=args, name=name, daemon=True)
+        self._threads = [t for t in self._threads if t.is_alive()] + [thread]
+        thread.start()
 
     def close(self) -> None:
-        """Stop the preview and the store poll (the store itself belongs to whoever opened it)."""
+        """Stop the preview and the store poll and wait for their threads (the store itself
+        belongs to whoever opened it, and is closed after this)."""
         self._closed.set()
         with self._lock:
             self.playback = None
+        for thread in self._threads:
+            if thread is not threading.current_thread():
+                thread.join(timeout=5.0)
 
     @property
     def state(self) -> ViewerState:
@@ -325,9 +340,7 @@ class ViewerController:
                 self.playback = Playback(preview, float(speed_factor), self._clock(), mode)
                 self._show_frame(self.playback, 0.0)
                 if autoplay:
-                    threading.Thread(
-                        target=self._play, args=(self.playback,), name="hydm-viewer-preview", daemon=True
-                    ).start()
+                    self._start_thread(self._play, (self.playback,), "hydm-viewer-preview")
             return self._say(outcome)
 
     def preview_seek(self, elapsed_s: float) -> int | None:
@@ -393,6 +406,11 @@ class ViewerController:
             except Exception:  # a closed store at shutdown, a locked file: try again next time
                 if self._closed.is_set():
                     return
+                if not self._poll_failed:  # say it once, not every 2 s
+                    log.warning("viewer: re-reading the store failed; will retry", exc_info=True)
+                    self._poll_failed = True
+            else:
+                self._poll_failed = False
 
     # ------------------------------------------------------------ callbacks
     def _on_gizmo(self, event: viser.TransformControlsEvent) -> None:
