@@ -482,7 +482,9 @@ class RobotResponse(ResponseModel):
     """The robot model the service computes with."""
 
     name: str = Field(description="Name of the model.", examples=["HydM (illustrative lengths)"])
-    source: Literal["default", "file"] = Field(description="default: the shipped file; file: HYDM_ROBOT_FILE.")
+    source: Literal["default", "file", "parameters"] = Field(
+        description="default: the shipped file; file: HYDM_ROBOT_FILE; parameters: a model built in code."
+    )
     file: str | None = Field(description="Base name of the user file; null for the default.")
     convention: str = Field(
         description="Frame convention.",

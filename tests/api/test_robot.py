@@ -4,6 +4,7 @@ import math
 import tomllib
 import xml.etree.ElementTree as ET
 from importlib import resources
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -112,3 +113,24 @@ def test_urdf_limits_are_in_radians_and_joint_6_is_continuous():
     assert float(limit.get("lower")) == pytest.approx(0.0)
     assert float(limit.get("upper")) == pytest.approx(math.radians(120))
     assert joints["joint6"].find("limit").get("lower") is None
+
+
+def test_the_robot_says_where_its_parameters_came_from(tmp_path):
+    from fastapi.testclient import TestClient
+
+    from app.core.config import Settings
+    from app.main import create_app
+    from hydm_core import Robot
+
+    robot_file = tmp_path / "my-arm.toml"
+    robot_file.write_text(
+        (Path(__file__).resolve().parents[2] / "hydm_core" / "robots" / "hydm.toml").read_text(encoding="utf-8")
+    )
+    for robot, source, file in (
+        (Robot.default(), "default", None),
+        (Robot.from_file(robot_file), "file", "my-arm.toml"),
+        (Robot(lengths=Robot.default().lengths, limits_rad=Robot.default().limits_rad), "parameters", None),
+    ):
+        with TestClient(create_app(Settings(data_dir=tmp_path / "data"), robot=robot)) as c:
+            body = c.get("/v1/robot").json()
+        assert (body["source"], body["file"]) == (source, file)

@@ -52,7 +52,8 @@ async def landing(request: Request) -> HTMLResponse:
                 "yes" if robot.continuous[i] else "no",
             ]
             rows.append("<tr>" + "".join(f"<td>{html.escape(c)}</td>" for c in cells) + "</tr>")
-    source = "" if robot is None else ("the default robot file" if robot.source == "default" else "a user file")
+    sources = {"default": "the default robot file", "parameters": "parameters given in code"}
+    source = "" if robot is None else sources.get(robot.source, "a user file")
     page = Template((STATIC_DIR / "index.html").read_text(encoding="utf-8")).safe_substitute(
         root=html.escape(_root(request)),
         base_url=html.escape(str(request.base_url).rstrip("/")),

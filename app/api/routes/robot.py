@@ -38,12 +38,12 @@ async def get_robot(robot: RobotDep) -> RobotResponse:
         }
         for i in range(6)
     ]
-    is_default = robot.source in ("default", "parameters")
+    from_file = robot.source not in ("default", "parameters")
     return RobotResponse.model_validate(
         {
             "name": robot.name,
-            "source": "default" if is_default else "file",
-            "file": None if is_default else Path(robot.source).name,
+            "source": "file" if from_file else robot.source,
+            "file": Path(robot.source).name if from_file else None,
             "convention": CONVENTION,
             "links": links,
             "tool": transform_out(robot.T_flange_tool),
