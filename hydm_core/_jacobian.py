@@ -57,8 +57,10 @@ def manipulability(robot: Robot, q: ArrayLike) -> Manipulability:
     scale[:3] = 1.0 / (robot.lengths.a2_mm + robot.lengths.a3_mm)
     sigma = np.linalg.svd(J * scale[:, None], compute_uv=False)
     smallest, largest = sigma[..., -1], sigma[..., 0]
-    with np.errstate(divide="ignore"):
-        condition = np.where(smallest > 0, largest / np.where(smallest > 0, smallest, 1.0), np.inf)
+    # At an exact singularity the SVD returns sigma_min at rounding level (~1e-19), not 0: below
+    # 6 eps sigma_max the matrix is singular to working precision, and the condition number is inf.
+    regular = smallest > 6.0 * np.finfo(np.float64).eps * largest
+    condition = np.where(regular, largest / np.where(regular, smallest, 1.0), np.inf)
     return Manipulability(
         yoshikawa=np.prod(sigma, axis=-1),
         min_singular_value=smallest,

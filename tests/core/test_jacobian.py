@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 
-from hydm_core import NEAR_SINGULAR_SIGMA
+from hydm_core import NEAR_SINGULAR_SIGMA, Robot
 
 from .reference import reference_fk, rot_x4, trans4
 from .strategies import joints_any, link_lengths, make_robot
@@ -104,3 +104,12 @@ def test_near_singular_flag_follows_the_threshold():
     m = robot.manipulability(qs)
     np.testing.assert_array_equal(m.near_singular, m.min_singular_value < NEAR_SINGULAR_SIGMA)
     assert m.near_singular[-1] and not m.near_singular[0]
+
+
+def test_the_condition_number_is_infinite_at_an_exact_singularity():
+    robot = Robot.default()
+    singular = np.zeros(6)  # theta3 = 0 (full stretch) and theta5 = 0 (wrist axes aligned)
+    m = robot.manipulability(singular)
+    assert np.isinf(m.condition_number) and bool(m.near_singular)
+    regular = robot.manipulability(np.radians([10, 60, -70, 10, -90, 30]))
+    assert np.isfinite(regular.condition_number) and not bool(regular.near_singular)
