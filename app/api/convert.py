@@ -141,6 +141,12 @@ def limits_deg_of(robot: Robot) -> list[list[float]]:
     return np.round(np.degrees(robot.limits_rad), 9).tolist()
 
 
+def require_finite(values: NDArray[np.float64], what: str) -> None:
+    """Fail loudly (a 500, logged) rather than send ``null`` where a number must be: a server bug."""
+    if not np.isfinite(values).all():
+        raise RuntimeError(f"non-finite {what} in a response (a server bug)")
+
+
 def fk_results(robot: Robot, q_rad: NDArray[np.float64], include_frames: bool) -> list[dict[str, Any]]:
     """FK answers of joints (N, 6) [rad]: one vectorised core call (two with frames)."""
     if include_frames:
@@ -150,6 +156,7 @@ def fk_results(robot: Robot, q_rad: NDArray[np.float64], include_frames: bool) -
     else:
         T = robot.fk(q_rad)
         frame_lists = [None] * len(q_rad)
+    require_finite(T, "FK pose")
     excess = robot.limit_excess(q_rad)
     outside = np.any(excess != 0.0, axis=-1)
     limits_deg = limits_deg_of(robot)
@@ -182,8 +189,11 @@ def ik_results(result: IKResult, all_solutions: bool) -> list[dict[str, Any]]:
         array = np.asarray(array)
         return array[None] if one else array
 
-    reachable = batched(result.reachable).tolist()
-    joints = np.degrees(batched(result.joints)).tolist()
+    reachable_mask = batched(result.reachable)
+    joints_deg = np.degrees(batched(result.joints))
+    require_finite(joints_deg[reachable_mask], "IK joints of a reachable pose")
+    reachable = reachable_mask.tolist()
+    joints = joints_deg.tolist()
     branch = batched(result.branch).tolist()
     status = batched(result.status).tolist()
     branches: list[Any] = [None] * len(reachable)

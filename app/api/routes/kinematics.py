@@ -79,6 +79,8 @@ def _check_batch(count: int, max_batch: int) -> None:
 
 
 def _json(payload: dict[str, Any]) -> Response:
+    # Nullable fields are already None (convert.nullable) and the numbers that must be there are checked
+    # (convert.require_finite); "null" only keeps a stray NaN from making the body invalid JSON.
     return Response(pydantic_core.to_json(payload, inf_nan_mode="null"), media_type="application/json")
 
 
