@@ -2,6 +2,7 @@
 
 import json
 
+import numpy as np
 import pytest
 from conftest import JOINTS_DEG, MAX_BODY_BYTES, ROBOT, assert_problem
 from fastapi.testclient import TestClient
@@ -150,4 +151,13 @@ def test_no_client_input_here_yields_nan_or_infinity_in_a_response(client):
         assert response.status_code == 200, response.text
         for token in ("NaN", "Infinity"):
             assert token not in response.text
-    assert ROBOT is not None
+
+
+def test_a_non_finite_number_from_the_core_is_a_500_never_a_silent_null(monkeypatch):
+    # A core bug that returned NaN must not reach a controller as "null" (or as invalid JSON).
+    monkeypatch.setattr(type(ROBOT), "fk", lambda self, q: np.full((*np.shape(q)[:-1], 4, 4), np.nan))
+    with TestClient(create_app(Settings(), robot=ROBOT), raise_server_exceptions=False) as c:
+        single = c.post("/v1/fk", json={"joints_deg": JOINTS_DEG, "include_frames": False})
+        batch = c.post("/v1/fk/batch", json={"joints_deg": [JOINTS_DEG, JOINTS_DEG]})
+    for response in (single, batch):
+        assert_problem(response, 500)
