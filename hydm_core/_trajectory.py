@@ -454,15 +454,24 @@ def _linear_duration(robot: Robot, path: _LinearPath, speed: float, tcp_speed_mm
     n = path.u.shape[0] - 1
     tau = np.linspace(0.0, 1.0, _DENSE_PER_INTERVAL * n + 65)
     s, ds, dds = quintic(tau)
-    _, dq, ddq = _hermite(path.joints, s)
-    peak_v = np.max(np.abs(dq) * ds[:, None], axis=0)  # (6,) = T * max |q_dot|
-    peak_a = np.max(np.abs(ddq * (ds * ds)[:, None] + dq * dds[:, None]), axis=0)  # T^2 * max |q_ddot|
+    # The spline is only C1: q'' jumps at the knots, where the acceleration peaks. Evaluate there too,
+    # from both sides, at the times the quintic reaches each knot (s is monotonic: invert by interpolation).
+    knots = np.arange(n + 1, dtype=np.float64) / n
+    tau_knots = np.interp(knots, s, tau)
+    s_k, ds_k, dds_k = quintic(tau_knots)
+    side = 1e-9 / n  # just before each knot: the left segment's second derivative
+    u_all = np.concatenate([s, np.clip(s_k, 0.0, 1.0), np.clip(s_k - side, 0.0, 1.0)])
+    ds_all = np.concatenate([ds, ds_k, ds_k])
+    dds_all = np.concatenate([dds, dds_k, dds_k])
+    _, dq, ddq = _hermite(path.joints, u_all)
+    peak_v = np.max(np.abs(dq) * ds_all[:, None], axis=0)  # (6,) = T * max |q_dot|
+    peak_a = np.max(np.abs(ddq * (ds_all * ds_all)[:, None] + dq * dds_all[:, None]), axis=0)  # T^2 * max |q_ddot|
     v = robot.max_velocity_rad_s * speed
     a = robot.max_acceleration_rad_s2 * speed * speed
     duration = float(np.max(np.maximum(peak_v / v, np.sqrt(peak_a / a))))
     if tcp_speed_mm_s is not None:
         duration = max(duration, QUINTIC_PEAK_VELOCITY * path.length_mm / tcp_speed_mm_s)
-    # The dense grid can miss the true peak by a hair; 1 % headroom covers it.
+    # Between grid points the spline is a smooth cubic: 1 % headroom covers what the grid misses.
     return duration * 1.01
 
 

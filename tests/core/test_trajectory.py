@@ -230,6 +230,15 @@ def test_a_linear_move_respects_joint_limits_and_the_tcp_speed(tcp_speed):
         options=TrajectoryOptions(rate_hz=rate),
     )
     v_peak, a_peak = finite_difference_peaks(trajectory.joints_rad, rate)
+    # Sampled 20x finer, the same motion (same duration) still keeps its accelerations within the limits:
+    # the joint spline is only C1 and peaks at its knots, which a coarse grid of samples may straddle.
+    fine = plan_trajectory(
+        ROBOT,
+        [PlanStep(T0), PlanStep(T1, "linear", tcp_speed_mm_s=tcp_speed)],
+        options=TrajectoryOptions(rate_hz=20 * rate),
+    )
+    _, a_fine = finite_difference_peaks(fine.joints_rad, 20 * rate)
+    assert np.all(a_fine <= ROBOT.max_acceleration_rad_s2)
     assert np.all(v_peak <= ROBOT.max_velocity_rad_s)
     assert np.all(a_peak <= ROBOT.max_acceleration_rad_s2)
     tcp = np.linalg.norm(np.diff(ROBOT.fk(trajectory.joints_rad)[:, :3, 3], axis=0), axis=-1) * rate
