@@ -323,9 +323,11 @@ class ViewerController:
             return self._no_store()
         if not (speed_factor > 0):
             return self._say(Outcome(False, f"**No preview**: speed factor must be > 0, got {speed_factor!r}"))
+        # Planned before taking the lock (a long plan is many IK points): the other tabs, the gizmo
+        # and the store poll are not held up meanwhile. PlansModel.preview reads the store and computes.
+        outcome, preview = self.plans.preview(name)
         with self._lock:
             self._halt_playback()
-            outcome, preview = self.plans.preview(name)
             self.preview = preview
             with self.server.atomic():
                 if isinstance(preview, Preview):
