@@ -11,6 +11,7 @@ unexpected exceptions become a bare 500 with no stack trace or internal text.
 from __future__ import annotations
 
 import logging
+import math
 from collections.abc import Iterable, Iterator, Sequence
 from contextlib import contextmanager
 from typing import Any
@@ -127,7 +128,7 @@ def store_errors() -> Iterator[None]:
 
 
 def _finite_or_none(value: float) -> float | None:
-    return value if value == value and abs(value) != float("inf") else None
+    return value if math.isfinite(value) else None
 
 
 def problem_response(
@@ -138,12 +139,15 @@ def problem_response(
     type_: str = "about:blank",
     errors: Iterable[dict[str, Any]] | None = None,
     headers: dict[str, str] | None = None,
+    extensions: dict[str, Any] | None = None,
 ) -> JSONResponse:
-    """The problem+json response itself."""
+    """The problem+json response itself; ``extensions`` are extra members (RFC 9457 §3.2)."""
     body: dict[str, Any] = {"type": type_, "title": title or TITLES.get(status, "Error"), "status": status}
     body["detail"] = detail
     if errors is not None:
         body["errors"] = list(errors)
+    if extensions:
+        body.update(extensions)
     return JSONResponse(body, status_code=status, media_type=PROBLEM_JSON, headers=headers)
 
 

@@ -263,8 +263,9 @@ def test_preview_animates_the_apis_trajectory_and_draws_the_tcp_path(viewer, api
     seen = []
     for wall in np.arange(0.0, traj.duration_s / 2.0, 0.37):
         index = c.preview_seek(wall)
-        assert index == min(math.floor(wall * 2.0 * traj.rate_hz + 1e-9), len(traj) - 1)
-        assert abs(traj.t_s[index] - 2.0 * wall) <= 1.0 / traj.rate_hz
+        # The sample shown is the latest one due by trajectory time 2 * wall (from the samples' own times).
+        assert traj.t_s[index] <= 2.0 * wall + 1e-9
+        assert index == len(traj) - 1 or traj.t_s[index + 1] > 2.0 * wall + 1e-9
         state = c.state
         assert same_joints(state.joints_rad, traj.joints_rad[index])
         # Independent check: FK of the animated arm is the sampled TCP, and the scene's tool node is there.

@@ -2,9 +2,10 @@
 
 from __future__ import annotations
 
-from fastapi import APIRouter, Request
+from fastapi import APIRouter
 
-from app.core.errors import ProblemError, problem_responses
+from app.api.deps import RobotDep
+from app.core.errors import problem_responses
 from app.core.security import PUBLIC
 from app.schemas import Health
 
@@ -18,9 +19,6 @@ async def healthz() -> Health:
 
 
 @router.get("/readyz", summary="The robot model is loaded", responses=problem_responses(503))
-async def readyz(request: Request) -> Health:
-    """``{"status": "ready"}`` once the robot model is loaded, 503 before."""
-    robot = getattr(request.app.state, "robot", None)
-    if robot is None:
-        raise ProblemError(503, "The robot model is not loaded yet")
+async def readyz(robot: RobotDep) -> Health:
+    """``{"status": "ready"}`` once the robot model is loaded, 503 before (from ``RobotDep``)."""
     return Health(status="ready", robot=robot.name)

@@ -68,6 +68,11 @@ def _parse(body: bytes, adapter: TypeAdapter) -> Any:
         raise RequestValidationError(errors) from None
 
 
+def _radians_or_none(values_deg: Any) -> np.ndarray | None:
+    """An optional joint vector [deg] -> [rad] (``None`` stays ``None``)."""
+    return None if values_deg is None else np.radians(np.asarray(values_deg, dtype=np.float64))
+
+
 def _check_batch(count: int, max_batch: int) -> None:
     if count > max_batch:
         raise ProblemError(
@@ -98,7 +103,7 @@ async def ik(request: IKRequest, robot: RobotDep, http: Request) -> dict[str, An
     With ``all_solutions`` every one of the 8 branches is returned, solved or not.
     """
     T = pose_matrix(request.pose, ("body", "pose"))
-    seed = None if request.seed_deg is None else np.radians(np.asarray(request.seed_deg, dtype=np.float64))
+    seed = _radians_or_none(request.seed_deg)
     with core_errors(("body", "pose")):
         result = _solve(robot, T, seed, request.all_solutions)
     http.app.state.metrics.observe_ik(result.status)
@@ -142,8 +147,7 @@ def _ik_batch(raw: bytes, robot: Robot, max_batch: int, metrics: Metrics) -> Res
     body: LeanIKBatchRequest = _parse(raw, _IK_BATCH)
     _check_batch(len(body["poses"]), max_batch)
     T = pose_matrices(body["poses"], ("body", "poses"))
-    seed_deg = body.get("seed_deg")
-    seed = None if seed_deg is None else np.radians(np.asarray(seed_deg, dtype=np.float64))
+    seed = _radians_or_none(body.get("seed_deg"))
     all_solutions = body.get("all_solutions", False)
     with core_errors(("body", "poses")):
         result = _solve(robot, T, seed, all_solutions)

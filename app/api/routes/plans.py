@@ -16,9 +16,15 @@ from fastapi import APIRouter, Request, Response
 from fastapi.responses import JSONResponse
 
 from app.api.deps import JSON_BODY, Limit, Offset, RobotDep, StoreDep, StoreId
-from app.core.errors import PROBLEM_JSON, PROBLEM_TYPE_PREFIX, field_problem, problem_responses, store_errors
+from app.core.errors import (
+    PROBLEM_TYPE_PREFIX,
+    field_problem,
+    problem_response,
+    problem_responses,
+    store_errors,
+)
 from app.core.security import READ_ONLY
-from app.plans_service import plan_trajectory_of, refusal_info
+from app.plans_service import EmptyPlanError, plan_trajectory_of, refusal_info
 from app.schemas_plans import PlanCreate, PlanOut, PlanPage, TrajectoryRequest, TrajectoryResponse
 from app.store import PlanRecord, PlanStepInput
 from hydm_core import (
@@ -119,17 +125,14 @@ def delete_plan(plan_id: StoreId, store: StoreDep) -> Response:
 
 # ------------------------------------------------------------------ trajectory
 def _refusal(exc: TrajectoryError, plan: PlanRecord) -> JSONResponse:
-    refusal = refusal_info(exc, plan)
     step = plan.steps[exc.step]
     where = f"step {exc.step} ({step.pose_name!r})" + ("" if exc.point is None else f", point {exc.point}")
-    body = {
-        "type": PROBLEM_TYPE_PREFIX + "trajectory-refused",
-        "title": "Unprocessable Content",
-        "status": 422,
-        "detail": f"{where}: {exc.reason}: {exc.detail}",
-        "refusal": refusal,
-    }
-    return JSONResponse(body, status_code=422, media_type=PROBLEM_JSON)
+    return problem_response(
+        422,
+        f"{where}: {exc.reason}: {exc.detail}",
+        type_=PROBLEM_TYPE_PREFIX + "trajectory-refused",
+        extensions={"refusal": refusal_info(exc, plan)},
+    )
 
 
 def _wants_csv(request: Request) -> bool:
@@ -229,14 +232,6 @@ def plan_trajectory_route(
     body = body or TrajectoryRequest()
     with store_errors():
         plan, poses = store.get_plan_with_poses(plan_id)
-    if not plan.steps:
-        body_422 = {
-            "type": PROBLEM_TYPE_PREFIX + "empty-plan",
-            "title": "Unprocessable Content",
-            "status": 422,
-            "detail": f"plan {plan.id} has no steps",
-        }
-        return JSONResponse(body_422, status_code=422, media_type=PROBLEM_JSON)
     options = TrajectoryOptions(
         rate_hz=body.rate_hz,
         linear_step_mm=body.linear_step_mm,
@@ -248,6 +243,8 @@ def plan_trajectory_route(
         trajectory = plan_trajectory_of(robot, plan, poses, options=options, start_joints_rad=start)
     except TrajectoryError as exc:
         return _refusal(exc, plan)
+    except EmptyPlanError as exc:
+        return problem_response(422, str(exc), type_=PROBLEM_TYPE_PREFIX + "empty-plan")
     except HydmError as exc:  # the only other input the core checks: the start joints
         raise field_problem(["body", "start_joints_deg"], str(exc), "invalid_input") from None
     if _wants_csv(request):

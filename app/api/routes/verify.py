@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 from fastapi import APIRouter
@@ -34,19 +35,9 @@ def verify(request: VerifyRequest, robot: RobotDep, settings: SettingsDep) -> Ve
             "less_than_equal",
         )
     report = run_verification(robot, samples=request.samples, seed=request.seed)
-    return VerifyResponse(
-        robot=robot.name,
-        samples=report.samples,
-        seed=report.seed,
-        failures=report.failures,
-        unreachable=report.unreachable,
-        max_joint_error_rad=report.max_joint_error_rad,
-        mean_joint_error_rad=_finite(report.mean_joint_error_rad),
-        max_position_residual_mm=report.max_position_residual_mm,
-        max_orientation_residual_deg=report.max_orientation_residual_deg,
-        paper_solver_max_joint_error_rad=report.paper_solver_max_joint_error_rad,
-        paper_solver_failures=report.paper_solver_failures,
-        elapsed_s=report.elapsed_s,
+    figures = dataclasses.asdict(report)
+    figures.update(
+        mean_joint_error_rad=_finite(report.mean_joint_error_rad),  # NaN when no sample was reachable
         poses_per_s=_finite(report.poses_per_s),
-        report=report.as_text(),
     )
+    return VerifyResponse(robot=robot.name, report=report.as_text(), **figures)
